@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from bench.errors import CliError
 from controllers.board import CONTROLLERS, VARIANTS, BoardConfig, BoardFirmware
-from controllers.stabilizer import AxisModel
+from controllers.stabilizer import AxisModel, StabilizerGains
 from plant_sim.gimbal_params import JOINTS, GimbalParams
 
 if TYPE_CHECKING:
@@ -56,6 +56,13 @@ def board_axes(
         )
         for i, j in enumerate(JOINTS)
     )
+
+
+REAL_TIME_LOOP_DELAY_MS = 6.3
+"""Rate-loop delay the board process designs its gains for: the lockstep 3.3 ms, one more tick
+(a real-time bench applies a torque at the tick after it arrives), 2 ms margin for jitter on a
+shared machine. Measured over SLCAN on disturbance 1: 5.3 ms diverged in 1 of 6 runs, 6.3 ms in
+none of 6 (LOS 1.8–4.9 / 0.2–6.4 mrad p-p)."""
 
 
 def board_config(
@@ -234,6 +241,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=5.0,
         help="gyro frames may be missing this long before GYRO_TIMEOUT (default 5)",
     )
+    p.add_argument(
+        "--loop-delay-ms",
+        type=float,
+        default=REAL_TIME_LOOP_DELAY_MS,
+        help="design the stabilizer's gains for this total rate-loop delay (default "
+        f"{REAL_TIME_LOOP_DELAY_MS}: a real-time bench over SLCAN applies torques a tick later "
+        "than a lockstep one, whose 3.3 ms the in-process board uses)",
+    )
     p.set_defaults(func=run_board)
 
 
@@ -244,7 +259,14 @@ def run_board(args: argparse.Namespace) -> int:
 
     if not args.gyro_timeout_ms > 0:
         raise CliError(f"--gyro-timeout-ms must be positive, got {args.gyro_timeout_ms}")
-    config = board_config(args.controller, args.fault, gyro_timeout_s=args.gyro_timeout_ms / 1e3)
+    if not 0.5 <= args.loop_delay_ms <= 50:
+        raise CliError(f"--loop-delay-ms must be within 0.5–50 ms, got {args.loop_delay_ms}")
+    config = board_config(
+        args.controller,
+        args.fault,
+        gyro_timeout_s=args.gyro_timeout_ms / 1e3,
+        stabilizer=StabilizerGains.for_loop_delay(args.loop_delay_ms / 1e3),
+    )
     try:
         port = open_serial(args.serial, timeout=0.0)
     except LinkError as exc:

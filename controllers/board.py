@@ -152,6 +152,7 @@ class BoardFirmware:
         self._enc_pos = [0.0] * N_AXES
         self._enc_vel = [0.0] * N_AXES
         self._enc_time = [-math.inf] * N_AXES
+        self._law_t = -math.inf
         self._hb_time = [-math.inf] * N_AXES
         self._hb_state = [AxisState.UNDEFINED] * N_AXES
         self._last_frame_t = -math.inf
@@ -395,7 +396,9 @@ class BoardFirmware:
         if self.mode is BoardMode.POSITION or self.config.controller != "stabilizer":
             return self.position.update(self._base_set_points(), enc, vel)
         los = self._los_cmd if self.mode is BoardMode.FOLLOW else (0.0, 0.0)
-        return self.stabilizer.update(gyro, enc, los, vel)
+        fresh = [t > self._law_t for t in self._enc_time]
+        self._law_t = self._now
+        return self.stabilizer.update(gyro, enc, los, vel, fresh)
 
     def _encoder_now(self) -> list[float]:
         """Joint angles now: each drive's last estimate carried forward at its rate (drives report

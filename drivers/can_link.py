@@ -7,6 +7,8 @@ a spec means the same on every machine. ``@bitrate`` is the CAN bit rate; for ``
 can still be put in the channel as python-can allows (``slcan:/dev/ttyACM0@115200@1000000``).
 python-can's ``slcan`` waits ``sleep_after_open`` (2 s by default) after opening the port, for
 adapters that reset on open; pass ``sleep_after_open=0`` to :func:`open_bus` for a pty bridge.
+``slcan`` opens as :class:`drivers.slcan_bus.BufferedSlcanBus` (python-can's, with the upstream
+fix for its byte-at-a-time reader).
 """
 
 from __future__ import annotations
@@ -78,6 +80,11 @@ def open_bus(spec: str | CanSpec, **kwargs: Any) -> can.BusABC:
         args["bitrate"] = parsed.bitrate
     args.update(kwargs)
     try:
+        if parsed.interface == "slcan":
+            from drivers.slcan_bus import BufferedSlcanBus
+
+            args.pop("interface")
+            return BufferedSlcanBus(**args)
         return can.Bus(**args)
     except (can.CanError, OSError, ValueError, ImportError) as exc:
         raise LinkError(
