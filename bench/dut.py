@@ -65,6 +65,20 @@ shared machine. Measured over SLCAN on disturbance 1: 5.3 ms diverged in 1 of 6 
 none of 6 (LOS 1.8–4.9 / 0.2–6.4 mrad p-p)."""
 
 
+def board_model(
+    gimbal: GimbalParams | None = None, plant: Plant | None = None
+) -> tuple[tuple[AxisModel, ...], tuple[tuple[float, ...], ...]]:
+    """What the board knows of the gimbal: its axis models and the joints' mass matrix at the
+    centred pose, read off the plant (or one built from `gimbal`), as an identification would."""
+    if plant is None:
+        from plant_sim.plant import Plant, PlantConfig
+
+        plant = Plant(PlantConfig(gimbal=gimbal or GimbalParams()))
+    m = plant.joint_mass_matrix()
+    axes = board_axes(plant.config.gimbal, [float(m[i, i]) for i in range(len(JOINTS))])
+    return axes, tuple(tuple(float(x) for x in row) for row in m)
+
+
 def board_config(
     controller: str = "stabilizer", variant: str = "none", gimbal: GimbalParams | None = None, **kw
 ) -> BoardConfig:
@@ -72,7 +86,9 @@ def board_config(
         raise CliError(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
     if variant not in VARIANTS:
         raise CliError(f"unknown fault variant {variant!r}; known: {', '.join(VARIANTS)}")
-    return BoardConfig(axes=board_axes(gimbal), controller=controller, variant=variant, **kw)
+    axes, mass = board_model(gimbal)
+    kw.setdefault("mass_matrix", mass)
+    return BoardConfig(axes=axes, controller=controller, variant=variant, **kw)
 
 
 def start_board_thread(

@@ -87,6 +87,9 @@ class BoardConfig:
     status_every_ticks: int = 20
     stabilizer: StabilizerGains = field(default_factory=StabilizerGains)
     position: PositionGains = field(default_factory=PositionGains)
+    mass_matrix: tuple[tuple[float, ...], ...] | None = None
+    """The joints' mass matrix [kg·m²] (OA, OE, IE, IA) the board identified: decouples the
+    position loops (see controllers.position); None: per-joint loops."""
     variant: str = "none"
     variant_axis: int = 2
     unstable_gain: float = 8.0
@@ -143,7 +146,11 @@ class BoardFirmware:
         self.decoder = FormatAStreamDecoder(RotationFormat.RATE, TemperatureUnits.CELSIUS)
         self.stabilizer = CascadedStabilizer(config.axes, config.stabilizer, self.dt)
         self.position = PositionController(
-            config.axes, config.position, self.dt, law=POSITION_LAW[config.controller]
+            config.axes,
+            config.position,
+            self.dt,
+            law=POSITION_LAW[config.controller],
+            mass_matrix=config.mass_matrix,
         )
         self.nav = NavAssembler()
         self.timing = BoardTiming()

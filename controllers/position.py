@@ -5,6 +5,12 @@ set-point step), gains placed for a second-order response of natural frequency `
 damping `damping` on the axis inertia (kp = J·ωn², kd = 2ζωn·J, ki = kp·ωn·`integral_ratio`), and
 friction feed-forward at the measured relative rate. Plain floats; one `update` per frame.
 
+With the joints' mass matrix M (`mass_matrix`), the tuned law is decoupled: each axis's PID output
+is read as an acceleration command (÷ its J) and the torques are M times those. OE and IE are
+parallel, and with per-joint gains alone their differential mode runs at 3.1× the design
+bandwidth (46 Hz for 15 Hz): too fast for 250 Hz encoder estimates, it limit-cycled through the
+wire (11–21 % overshoot, never settled).
+
 Laws, for comparison with the thesis (`law=`): "pid" (the gains above, the tuned default),
 "thesis_pid" (the thesis's manually tuned gains, Table 5.1) and "smc" (sliding mode with a tanh
 boundary layer, surface slope λ = ωn, switching gain above the axis's static friction).
@@ -13,6 +19,7 @@ boundary layer, surface slope λ = ωn, switching gain above the axis's static f
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from controllers.pid import Pid, PidGains
@@ -79,6 +86,7 @@ class PositionController:
         gains: PositionGains | None = None,
         dt: float = 1e-3,
         law: str = "pid",
+        mass_matrix: Sequence[Sequence[float]] | None = None,
     ) -> None:
         if law not in LAWS:
             raise ValueError(f"unknown position law {law!r}; known: {', '.join(LAWS)}")
@@ -95,6 +103,14 @@ class PositionController:
             self.pids = [Pid(pid_gains_for(a, g), dt) for a in axes]
         self.smcs = [Smc(smc_params_for(a, g), dt) for a in axes]
         self._prev: list[float] | None = None
+        self._decouple: list[list[float]] | None = None
+        if mass_matrix is not None and law == "pid":
+            if len(mass_matrix) != 4 or any(len(row) != 4 for row in mass_matrix):
+                raise ValueError("mass_matrix must be 4×4 (OA, OE, IE, IA)")
+            self._decouple = [
+                [float(mass_matrix[r][c]) / axes[c].inertia_kgm2 for c in range(4)]
+                for r in range(4)
+            ]
 
     def reset(self) -> None:
         for p in self.pids:
@@ -113,20 +129,24 @@ class PositionController:
         the drives' estimates if given, else differences of the encoder angles."""
         prev = self._prev if self._prev is not None else encoders_rad
         self._prev = list(encoders_rad)
-        out = []
         g = self.gains
         smc = self.law == "smc"
+        law, ff = [], []
         for i, axis in enumerate(self.axes):
             if encoder_rates_rad_s is None:
                 v = (encoders_rad[i] - prev[i]) / self.dt
             else:
                 v = encoder_rates_rad_s[i]
             if smc:
-                tau = self.smcs[i].update(encoders_rad[i] - setpoints_rad[i], v, 0.0, v)
+                law.append(self.smcs[i].update(encoders_rad[i] - setpoints_rad[i], v, 0.0, v))
+                ff.append(0.0)
             else:
-                tau = self.pids[i].update(setpoints_rad[i] - encoders_rad[i], -v)
-                if g.friction_feedforward:
-                    tau += axis.friction(v, g.stick_band_rad_s)
+                law.append(self.pids[i].update(setpoints_rad[i] - encoders_rad[i], -v))
+                ff.append(axis.friction(v, g.stick_band_rad_s) if g.friction_feedforward else 0.0)
+        if self._decouple is not None:
+            law = [sum(m * u for m, u in zip(row, law, strict=True)) for row in self._decouple]
+        out = []
+        for axis, tau, f in zip(self.axes, law, ff, strict=True):
             lim = axis.torque_limit_nm
-            out.append(max(-lim, min(lim, tau)))
+            out.append(max(-lim, min(lim, tau + f)))
         return out

@@ -220,12 +220,18 @@ class Plant:
         self.fog.reset()
         self.accel.reset()
 
+    def joint_mass_matrix(self) -> np.ndarray:
+        """The gimbal joints' block of the joint-space mass matrix at the current pose [kg·m²],
+        rows and columns OA, OE, IE, IA. OE and IE are parallel: their coupling (0.164 against
+        0.205 and 0.164 on the diagonal) is what a per-joint loop must not ignore."""
+        full = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, full)
+        return full[self._jd, self._jd].copy()
+
     def joint_inertias(self) -> np.ndarray:
         """Effective inertia of each gimbal joint at the current pose [kg·m²], OA, OE, IE, IA:
         the joint-space mass matrix diagonal (each joint alone moving, the others held)."""
-        full = np.zeros((self.model.nv, self.model.nv))
-        mujoco.mj_fullM(self.model, self.data, full)
-        return np.diag(full)[self._jd].copy()
+        return np.diag(self.joint_mass_matrix()).copy()
 
     @property
     def t_s(self) -> float:

@@ -42,19 +42,7 @@ def _step_through_the_wire(axis: int, target: float) -> tuple[float, float, np.n
     return settling, overshoot, y
 
 
-_PITCH_PAIR = pytest.mark.xfail(
-    strict=True,
-    reason="known gap: through the wire (250 Hz encoder estimates) a step of OE or IE excites a "
-    "slow OE–IE oscillation (11–21 % overshoot, not settled in 0.4 s); without the wire the same "
-    "law meets the targets (tests/controllers/test_closed_loop_plant.py)",
-)
-
-
-@pytest.mark.parametrize(
-    "axis",
-    [0, pytest.param(1, marks=_PITCH_PAIR), pytest.param(2, marks=_PITCH_PAIR), 3],
-    ids=JOINTS,
-)
+@pytest.mark.parametrize("axis", range(4), ids=JOINTS)
 @pytest.mark.parametrize("target", [0.3, 0.5])
 def test_step_through_the_wire_meets_the_thesis_targets(axis: int, target: float) -> None:
     settling, overshoot, _ = _step_through_the_wire(axis, target)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bench.dut import board_axes
+from bench.dut import board_model
 from controllers.board import BoardConfig, BoardFirmware, Outbox
 from plant_sim.plant import Plant, PlantConfig
 from plant_sim.profiles import Profile, Still
@@ -33,11 +33,9 @@ class Harness:
         **board_kw,
     ) -> None:
         self.plant = Plant(PlantConfig(), profile or Still())
-        self.board = BoardFirmware(
-            BoardConfig(
-                axes=board_axes(self.plant.config.gimbal, self.plant.joint_inertias()), **board_kw
-            )
-        )
+        axes, mass = board_model(plant=self.plant)
+        board_kw.setdefault("mass_matrix", mass)
+        self.board = BoardFirmware(BoardConfig(axes=axes, **board_kw))
         self.torque = [0.0] * 4
         self.axis_state = [AxisState.IDLE] * 4
         self.axis_error = [ODriveError(0)] * 4

@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from bench.dut import board_axes
+from bench.dut import board_axes, board_model
 from controllers.position import PositionController
 from controllers.stabilizer import CascadedStabilizer
 from plant_sim.gimbal_params import JOINTS, GimbalParams
@@ -22,7 +22,8 @@ from plant_sim.profiles import Still, disturbance
 
 def _step(axis: int, target: float) -> np.ndarray:
     plant = Plant(PlantConfig(), Still())
-    ctrl = PositionController(board_axes(plant.config.gimbal, plant.joint_inertias()))
+    axes, mass = board_model(plant=plant)
+    ctrl = PositionController(axes, mass_matrix=mass)
     set_points = [0.0] * 4
     set_points[axis] = target
     u, ys = [0.0] * 4, []
