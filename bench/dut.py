@@ -9,6 +9,7 @@ as a thread of the bench. Either way the bench reaches it only through those wir
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import signal
 import subprocess
@@ -61,8 +62,8 @@ def board_axes(
 REAL_TIME_LOOP_DELAY_MS = 6.3
 """Rate-loop delay the board process designs its gains for: the lockstep 3.3 ms, one more tick
 (a real-time bench applies a torque at the tick after it arrives), 2 ms margin for jitter on a
-shared machine. Measured over SLCAN on disturbance 1: 5.3 ms diverged in 1 of 6 runs, 6.3 ms in
-none of 6 (LOS 1.8–4.9 / 0.2–6.4 mrad p-p)."""
+shared machine. Measured over SLCAN on disturbance 1, LOS p-p (worse axis) in 6 runs each:
+3.3 ms 3.2–7.7 mrad, 4.3 ms 0.22–0.74 mrad, 6.3 ms 0.23–0.52 mrad."""
 
 
 def board_model(
@@ -265,7 +266,54 @@ def register(sub: argparse._SubParsersAction) -> None:
         f"{REAL_TIME_LOOP_DELAY_MS}: a real-time bench over SLCAN applies torques a tick later "
         "than a lockstep one, whose 3.3 ms the in-process board uses)",
     )
+    p.add_argument(
+        "--stabilizer-gains",
+        metavar="JSON",
+        default=None,
+        help="override StabilizerGains fields on top of the --loop-delay-ms design, e.g. "
+        "'{\"outer_integral_ratio\": 0.1}'",
+    )
+    p.add_argument(
+        "--trace",
+        metavar="CSV",
+        default=None,
+        help="write what the board saw and did on every control tick (gyro, joint estimates and "
+        "their age, torques) to this CSV on exit",
+    )
     p.set_defaults(func=run_board)
+
+
+def _gains(loop_delay_ms: float, overrides: str | None) -> StabilizerGains:
+    gains = StabilizerGains.for_loop_delay(loop_delay_ms / 1e3)
+    if overrides is None:
+        return gains
+    try:
+        values = json.loads(overrides)
+    except json.JSONDecodeError as exc:
+        raise CliError(f"--stabilizer-gains: not JSON: {exc}") from None
+    if not isinstance(values, dict):
+        raise CliError("--stabilizer-gains: want a JSON object of StabilizerGains fields")
+    known = {f.name: f for f in dataclasses.fields(StabilizerGains)}
+    for key, value in values.items():
+        if key not in known:
+            raise CliError(
+                f"--stabilizer-gains: unknown field {key!r}; known: {', '.join(sorted(known))}"
+            )
+        want = type(getattr(gains, key))
+        if isinstance(value, bool) != (want is bool) or not isinstance(value, (int, float)):
+            raise CliError(f"--stabilizer-gains: {key} must be a {want.__name__}, got {value!r}")
+    return dataclasses.replace(gains, **values)
+
+
+def _write_trace(path: str, rows: list[tuple[float, ...]]) -> None:
+    import csv
+
+    from controllers.board import TRACE_COLUMNS
+
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(TRACE_COLUMNS)
+        w.writerows(rows)
 
 
 def run_board(args: argparse.Namespace) -> int:
@@ -281,7 +329,7 @@ def run_board(args: argparse.Namespace) -> int:
         args.controller,
         args.fault,
         gyro_timeout_s=args.gyro_timeout_ms / 1e3,
-        stabilizer=StabilizerGains.for_loop_delay(args.loop_delay_ms / 1e3),
+        stabilizer=_gains(args.loop_delay_ms, args.stabilizer_gains),
     )
     try:
         port = open_serial(args.serial, timeout=0.0)
@@ -293,7 +341,10 @@ def run_board(args: argparse.Namespace) -> int:
     except LinkError as exc:
         port.close()
         raise CliError(str(exc)) from None
-    runner = BoardRunner(BoardFirmware(config), port, bus)
+    firmware = BoardFirmware(config)
+    if args.trace is not None:
+        firmware.trace = []
+    runner = BoardRunner(firmware, port, bus)
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, lambda *_: runner._stop.set())
     try:
@@ -304,11 +355,15 @@ def run_board(args: argparse.Namespace) -> int:
         bus.shutdown()
         port.close()
     fw = runner.firmware
+    if args.trace is not None and fw.trace is not None:
+        _write_trace(args.trace, fw.trace)
     report = {
         "state": fw.state.name,
         "faults": [f.name for f in type(fw.faults) if f & fw.faults],
         "mode": fw.mode.name,
         **stats.summary(),
+        "encoder_age_max_us": round(fw.timing.encoder_age_max_s * 1e6),
+        "stale_encoder_ticks": fw.timing.stale_encoder_ticks,
         "can_in": stats.can_in,
         "can_out": stats.can_out,
         "gyro": fw.decoder.counters.as_dict(),

@@ -106,8 +106,17 @@ class RealtimeLoop:
             send_raw(self.bus, arb, data)
             self.stats.frames_to_board += 1
 
-    def _drain(self, t_sim: float) -> None:
-        while (frame := self.bus.recv(timeout=0.0)) is not None:  # type: ignore[attr-defined]
+    def _drain(self, t_sim: float, wait_s: float = 0.0) -> None:
+        """Take every frame the board has sent; with `wait_s`, keep waiting that long for more,
+        so that each is stamped when it arrives (the command latency), not at the next tick."""
+        end = self.clock() + wait_s
+        while True:
+            left = end - self.clock()
+            frame = self.bus.recv(timeout=max(0.0, left))  # type: ignore[attr-defined]
+            if frame is None:
+                if left <= 0.0:
+                    return
+                continue
             now = self.clock()
             self.stats.frames_from_board += 1
             msg = decode_any_frame(frame)
@@ -141,8 +150,8 @@ class RealtimeLoop:
         st = self.stats
         for k in range(n):
             deadline = start + k * self.dt
-            while (remaining := deadline - self.clock()) > SPIN_S:
-                time.sleep(remaining - SPIN_S)
+            if (remaining := deadline - self.clock()) > SPIN_S:
+                self._drain(self.last.t_s, remaining - SPIN_S)
             while self.clock() < deadline:
                 pass
             now = self.clock()

@@ -118,6 +118,21 @@ class Outbox:
         self.can += other.can
 
 
+TRACE_COLUMNS: tuple[str, ...] = (
+    "t_s",
+    "gyro_seq",
+    *(f"gyro_{a}_rad_s" for a in "xyz"),
+    *(f"enc_{j}_rad" for j in ("oa", "oe", "ie", "ia")),
+    *(f"vel_{j}_rad_s" for j in ("oa", "oe", "ie", "ia")),
+    *(f"enc_age_{j}_s" for j in ("oa", "oe", "ie", "ia")),
+    *(f"torque_{j}_nm" for j in ("oa", "oe", "ie", "ia")),
+)
+"""What the board saw and did on each control tick, when tracing (`BoardFirmware.trace`)."""
+
+STALE_ENCODER_S = 0.006
+"""An estimate older than this is stale: 1.5 periods of the drives' default 250 Hz."""
+
+
 @dataclass
 class BoardTiming:
     """The board's own loop timing, measured by its runner (s)."""
@@ -126,6 +141,10 @@ class BoardTiming:
     last_cycle_s: float = 0.0
     max_cycle_s: float = 0.0
     max_since_status_s: float = 0.0
+    encoder_age_max_s: float = 0.0
+    """Oldest joint estimate a control tick had to use (now − its arrival)."""
+    stale_encoder_ticks: int = 0
+    """Control ticks that used an estimate older than `STALE_ENCODER_S`."""
 
     def record(self, cycle_s: float) -> None:
         self.ticks += 1
@@ -171,6 +190,8 @@ class BoardFirmware:
         self._tick_count = 0
         self._status_t = -math.inf
         self._now = 0.0
+        self.trace: list[tuple[float, ...]] | None = None
+        """If a list: one row per control tick, `TRACE_COLUMNS`."""
         self._set_points = [0.0] * N_AXES
         self._los_cmd = (0.0, 0.0)
         self._nav_sample: NavSample | None = None
@@ -385,8 +406,21 @@ class BoardFirmware:
             return out
         if not valid:
             return self._fault(BoardFault.GYRO_INVALID, t)
-        torques = self._law(list(frame.rate_rad_s(self.config.gyro_rate_hz)))
+        gyro = list(frame.rate_rad_s(self.config.gyro_rate_hz))
+        torques = self._law(gyro)
         torques = self._apply_variant(torques)
+        if self.trace is not None:
+            self.trace.append(
+                (
+                    t,
+                    frame.sequence,
+                    *gyro,
+                    *self._encoder_now(),
+                    *self._enc_vel,
+                    *(t - e for e in self._enc_time),
+                    *torques,
+                )
+            )
         for node, tau in enumerate(torques):
             out.can.append(SetInputTorque(node, tau))
         self._tick_count += 1
@@ -395,6 +429,11 @@ class BoardFirmware:
         return out
 
     def _law(self, gyro: list[float]) -> list[float]:
+        age = self._now - min(self._enc_time)
+        tm = self.timing
+        tm.encoder_age_max_s = max(tm.encoder_age_max_s, age)
+        if age > STALE_ENCODER_S:
+            tm.stale_encoder_ticks += 1
         enc, vel = self._encoder_now(), self._enc_vel
         if self.mode is BoardMode.IDLE:
             return [0.0] * N_AXES

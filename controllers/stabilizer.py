@@ -64,6 +64,9 @@ class StabilizerGains:
     friction_feedforward: bool = True
     stick_band_rad_s: float = 1e-3
     outer_ff_ramp_rad_s: float = 0.02
+    """The outer feed-forward grows to its full value over this much rate (rad/s). A sharp sign
+    helps the inner gimbals (their friction steps are what the LOS sees: a ramp of 1 mrad/s took
+    disturbance 1 from 320 to 2081 µrad p-p); on the outer ones it jolted at each reversal."""
     ff_lead_s: float = 0.003
     """Friction feed-forward evaluated this far ahead on the desired relative rate's slope, to
     make up for the gyro's latency and the loop's delay (3 ms: FOG 1.3 ms + its filter + one

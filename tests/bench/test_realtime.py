@@ -46,7 +46,7 @@ def test_real_time_ticks_on_deadlines_against_a_board_process() -> None:
 
 
 def test_real_time_closes_the_loop_with_a_board_process_and_holds_the_los() -> None:
-    """Disturbance 1 for 6 s at 1 kHz: the board, its own process behind a pty and SLCAN,
+    """Disturbance 1 for 10 s at 1 kHz: the board, its own process behind a pty and SLCAN,
     holds the LOS. Its gains are designed for the real-time loop delay (`bench board`'s
     default); a run whose timing broke its budget proves nothing and must say so."""
     los, base = [], []
@@ -56,20 +56,21 @@ def test_real_time_closes_the_loop_with_a_board_process_and_holds_the_los() -> N
             los.append((tk.los_pitch_rad, tk.los_yaw_rad))
             base.append(tk.base_pose[4:6])
 
-    with board_process("rt-hold", 12, "--gyro-timeout-ms", "30") as board:
+    with board_process("rt-hold", 16, "--gyro-timeout-ms", "30") as board:
         loop = RealtimeLoop(
             Plant(PlantConfig(), disturbance("thesis_1")),
             FogEmulator(FogPort(board.pty.bench)),
             DriveBank([PEAK_TORQUE_NM[j] for j in JOINTS]),
             board.bus,
         )
-        st = loop.run(6.0, on_tick=keep)
+        st = loop.run(10.0, on_tick=keep)
     ok, why = st.valid(TimingBudget(jitter_p99_s=200e-6, max_overruns=3))
     if not ok:
         pytest.skip(f"run invalid on this loaded machine: {why}")
     los_pp, base_pp = np.ptp(np.array(los), axis=0), np.ptp(np.array(base), axis=0)
     assert st.last_status is not None and st.last_status.state is BoardState.RUNNING
-    assert (los_pp < base_pp / 20).all(), f"LOS p-p {los_pp * 1e6} µrad, base {base_pp * 1e6}"
+    print(f"real time, disturbance 1: LOS p-p {np.round(los_pp * 1e6)} µrad; {st.summary()}")
+    assert (los_pp < base_pp / 100).all(), f"LOS p-p {los_pp * 1e6} µrad, base {base_pp * 1e6}"
 
 
 def test_validity_verdict_names_what_broke_the_budget() -> None:

@@ -8,12 +8,17 @@ bus, once as its own process (`bench board`) reaching the bus through the SLCAN 
 
 from __future__ import annotations
 
+import csv
 import json
 import time
 
 import can
+import pytest
 
-from bench.dut import board_process, start_board_thread
+from bench.dut import REAL_TIME_LOOP_DELAY_MS, _gains, board_process, start_board_thread
+from bench.errors import CliError
+from controllers.board import TRACE_COLUMNS
+from controllers.stabilizer import StabilizerGains
 from drivers.can_link import send_raw
 from drivers.serial_link import PtyPair
 from protocols.board_messages import (
@@ -110,11 +115,37 @@ def test_board_in_a_thread_over_a_pty_and_a_virtual_bus() -> None:
             bench_bus.shutdown()
 
 
-def test_board_as_its_own_process_over_slcan() -> None:
-    with board_process("board-proc-test", 3.5, "--gyro-timeout-ms", "30") as board:
+def test_board_as_its_own_process_over_slcan(tmp_path) -> None:
+    trace = tmp_path / "trace.csv"
+    with board_process(
+        "board-proc-test", 3.5, "--gyro-timeout-ms", "30", "--trace", str(trace)
+    ) as board:
         _check_lifecycle(MiniBench(board.pty, board.bus))
         out, err = board.finish(timeout_s=30)
         assert board.proc.returncode == 0, err
         report = json.loads(out.strip().splitlines()[-1])
         assert report["state"] == "FAULT" and "GYRO_TIMEOUT" in report["faults"]
         assert report["ticks"] > 100
+        # the drives' estimates reach the firmware fresh: the SLCAN reader once let them lag
+        # 21 ms behind four transmit acks per frame (drivers/slcan_bus.py)
+        assert report["encoder_age_max_us"] < 20_000
+    rows = list(csv.reader(trace.open()))
+    assert tuple(rows[0]) == TRACE_COLUMNS
+    assert 100 < len(rows) - 1 <= report["ticks"], "one row per control tick"
+    ages = [float(r[TRACE_COLUMNS.index("enc_age_ie_s")]) for r in rows[1:]]
+    assert max(ages) < 0.02
+
+
+def test_board_gain_overrides_are_checked() -> None:
+    base = StabilizerGains.for_loop_delay(REAL_TIME_LOOP_DELAY_MS / 1e3)
+    g = _gains(REAL_TIME_LOOP_DELAY_MS, '{"outer_integral_ratio": 0.1}')
+    assert g.outer_integral_ratio == 0.1 and g.rate_crossover_hz == base.rate_crossover_hz
+    for bad, why in (
+        ("[1]", "JSON object"),
+        ('{"rate_crosover_hz": 30}', "unknown field 'rate_crosover_hz'"),
+        ('{"friction_feedforward": 1}', "must be a bool"),
+        ('{"outer_bandwidth_hz": "8"}', "must be a float"),
+        ("{oops", "not JSON"),
+    ):
+        with pytest.raises(CliError, match=why):
+            _gains(REAL_TIME_LOOP_DELAY_MS, bad)

@@ -64,3 +64,15 @@ def test_recv_with_zero_timeout_does_not_block(link) -> None:
     for _ in range(200):
         assert bus.recv(timeout=0.0) is None
     assert time.monotonic() - t0 < 0.1
+
+
+def test_transmit_acknowledgements_do_not_hide_frames_behind_them(link) -> None:
+    """The adapter acks each frame the board sends; python-can's reader returns None for such a
+    line, so a board draining its bus until None stopped at every ack and fell tens of ms behind."""
+    bench, bus = link
+    bench.write(b"\r\rz\rt0091AA\rZ\r\rt00A1BB\r")
+    time.sleep(0.02)
+    got = [bus.recv(timeout=0.0), bus.recv(timeout=0.0)]
+    assert [bytes(m.data) for m in got if m is not None] == [b"\xaa", b"\xbb"]
+    assert bus.recv(timeout=0.0) is None
+    assert bus.acks == 5
