@@ -547,31 +547,9 @@ class DriveBank:
         board_torque_hz: float = 1000,
     ) -> BusLoad:
         """The load, or ValueError naming the heaviest messages when the worst case is over."""
-        load = self.bus_load(bitrate, board_torque_hz)
-        if not load.exceeds(limit_percent):
-            return load
-        excess = load.worst_case_percent - limit_percent
-        groups: dict[str, list[Any]] = {}
-        for m in load.messages:  # one entry per command: "Axis2_Set_Input_Torque" -> ...
-            kind = str(m.name).split("_", 1)[-1]
-            group = groups.setdefault(kind, [0.0, 0, set()])
-            group[0] += m.worst_case_percent
-            group[1] += 1
-            group[2].add(m.rate_hz)
-        ranked = sorted(groups.items(), key=lambda kv: kv[1][0], reverse=True)
-        shed, names = 0.0, []
-        for kind, (share, count, rates) in ranked:
-            hz = "/".join(f"{r:g}" for r in sorted(rates))
-            names.append(f"{kind} ({count} x {hz} Hz, {share:.1f} %)")
-            shed += share
-            if shed >= excess:
-                break
-        raise ValueError(
-            f"CAN bus load {load.worst_case_percent:.1f} % worst case "
-            f"({load.nominal_percent:.1f} % nominal) of {bitrate:,.0f} bit/s exceeds "
-            f"{limit_percent:g} %: slow down {', '.join(names)} "
-            f"(at least {excess:.1f} % of the bus to shed)"
-        )
+        from bench.bus_budget import check_load
+
+        return check_load(self.bus_messages(board_torque_hz), limit_percent, bitrate)
 
 
 def to_frames(messages: Iterable[CanSimpleMessage]) -> list[Frame]:

@@ -27,6 +27,7 @@ from plant_sim.gimbal_params import JOINTS, GimbalParams
 
 if TYPE_CHECKING:
     from bench.lockstep import LockstepLoop
+    from bench.nav_emulator import NavEmulator
     from controllers.board_runner import BoardRunner
     from drivers.serial_link import PtyPair
     from drivers.slcan_bridge import SlcanPtyBridge
@@ -187,7 +188,11 @@ def board_process(
 
 @contextmanager
 def lockstep_with_board(
-    channel: str, plant: Plant, variant: str = "none", **board_kw: Any
+    channel: str,
+    plant: Plant,
+    variant: str = "none",
+    nav: NavEmulator | None = None,
+    **board_kw: Any,
 ) -> Iterator[tuple[LockstepLoop, BoardRunner]]:
     """The bench in lockstep with the emulated board in a thread on simulated time: a fresh pty
     for the gyro line and virtual bus `channel` for CAN; everything closed on exit."""
@@ -207,6 +212,7 @@ def lockstep_with_board(
             FogEmulator(FogPort(pty.bench)),
             DriveBank([PEAK_TORQUE_NM[j] for j in JOINTS]),
             bus,
+            nav=nav,
         )
         board = start_board_thread(
             pty.board_path,

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 from bench.drive_emulator import DriveBank
 from bench.fog_emulator import FogEmulator
+from bench.nav_emulator import NavEmulator
 from drivers.can_link import send_raw
 from plant_sim.plant import Plant, PlantTick
 from protocols.board_messages import BoardStatus, decode_any_frame, encode_any
@@ -59,8 +60,10 @@ class LockstepLoop:
         board_wait_s: float = 0.05,
         idle_wait_s: float = 0.002,
         clock: Callable[[], float] = time.perf_counter,
+        nav: NavEmulator | None = None,
     ) -> None:
         self.plant, self.fog, self.drives, self.bus = plant, fog, drives, bus
+        self.nav = nav
         self.board_wait_s, self.idle_wait_s = board_wait_s, idle_wait_s
         self.clock = clock
         self.stats = LockstepStats()
@@ -101,6 +104,8 @@ class LockstepLoop:
         s = self.last
         t = s.t_s
         self._send(self.drives.tick(t, s.encoder_angle_rad.tolist(), s.joint_rate_rad_s.tolist()))
+        if self.nav is not None:
+            self._send(self.nav.tick(s))
         self.fog.service()
         armed = all(st is AxisState.CLOSED_LOOP_CONTROL for st in self.drives.states)
         t0 = self.clock()

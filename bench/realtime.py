@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from bench.drive_emulator import DriveBank
+from bench.nav_emulator import NavEmulator
 from bench.fog_emulator import FogEmulator
 from drivers.can_link import send_raw
 from plant_sim.plant import Plant, PlantTick
@@ -92,8 +93,10 @@ class RealtimeLoop:
         drives: DriveBank,
         bus: object,
         clock: Callable[[], float] = time.perf_counter,
+        nav: NavEmulator | None = None,
     ) -> None:
         self.plant, self.fog, self.drives, self.bus, self.clock = plant, fog, drives, bus, clock
+        self.nav = nav
         self.dt = 1.0 / plant.config.tick_rate_hz
         self.stats = RealtimeStats()
         self.last: PlantTick = plant.step([0.0] * len(drives))
@@ -164,6 +167,8 @@ class RealtimeLoop:
             self._send(
                 self.drives.tick(s.t_s, s.encoder_angle_rad.tolist(), s.joint_rate_rad_s.tolist())
             )
+            if self.nav is not None:
+                self._send(self.nav.tick(s))
             self.fog.service()
             if self.fog.emit(s):
                 self._frame_sent_at = self.clock()
