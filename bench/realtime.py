@@ -18,8 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from bench.drive_emulator import DriveBank
-from bench.nav_emulator import NavEmulator
 from bench.fog_emulator import FogEmulator
+from bench.nav_emulator import NavEmulator
 from drivers.can_link import send_raw
 from plant_sim.plant import Plant, PlantTick
 from protocols.board_messages import BoardStatus, decode_any_frame, encode_any, project_codec
