@@ -14,6 +14,7 @@ clock (simulated time in lockstep, the bench's monotonic time in real time).
 from __future__ import annotations
 
 import json
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -92,6 +93,7 @@ class Recorder:
 
             self._asc = can.ASCWriter(str(self.path.with_suffix(".asc")))
         self._closed = False
+        self._lock = threading.Lock()
 
     def telemetry(self, payload: bytes, t_s: float) -> None:
         """One encoded `protocols.telemetry` batch (JSON bytes), stamped with its last sample."""
@@ -127,31 +129,42 @@ class Recorder:
         if self._asc is not None:
             import can
 
-            self._asc.on_message_received(
-                can.Message(
-                    timestamp=t_s,
-                    arbitration_id=arbitration_id,
-                    data=data,
-                    is_remote_frame=remote,
-                    is_extended_id=extended,
-                    is_rx=direction == "board_to_bench",
+            with self._lock:
+                if self._closed:
+                    return
+                self._asc.on_message_received(
+                    can.Message(
+                        timestamp=t_s,
+                        arbitration_id=arbitration_id,
+                        data=data,
+                        is_remote_frame=remote,
+                        is_extended_id=extended,
+                        is_rx=direction == "board_to_bench",
+                    )
                 )
-            )
 
     def flush(self) -> None:
         self._file.flush()
         self._last_flush = time.monotonic()
 
     def close(self) -> None:
-        if self._closed:
-            return
-        self._closed = True
-        self._writer.finish()
-        self._file.close()
-        if self._asc is not None:
-            self._asc.stop()
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self._writer.finish()
+            self._file.close()
+            if self._asc is not None:
+                self._asc.stop()
 
     def _write(self, topic: str, data: bytes, t_s: float) -> None:
+        """Thread-safe (the CAN tap writes from its own thread); a write after close is dropped."""
+        with self._lock:
+            if self._closed:
+                return
+            self._write_locked(topic, data, t_s)
+
+    def _write_locked(self, topic: str, data: bytes, t_s: float) -> None:
         ns = _ns(t_s)
         self._writer.add_message(
             self._channels[topic],

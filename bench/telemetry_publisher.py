@@ -13,6 +13,7 @@ import math
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import zenoh
@@ -42,7 +43,10 @@ class TelemetryPublisher:
         clock: str = "lockstep",
         batch_size: int = 50,
         max_queued_batches: int = 400,
+        sink: Callable[[bytes, float], None] | None = None,
     ) -> None:
+        """`sink(payload, t_last)` also gets every encoded batch, in the loop's thread (the
+        run's recorder), whether or not Zenoh takes it."""
         self.keys = KeySpace(bench_id)
         self.bench_id, self.clock, self.batch_size = bench_id, clock, batch_size
         self.counters = PublisherCounters()
@@ -58,6 +62,8 @@ class TelemetryPublisher:
         self._t: list[float] = []
         self._cols: dict[str, list[float]] = {}
         self._seq = 0
+        self.sink = sink
+        self._sending = False
         self._thread = threading.Thread(target=self._send_loop, name="telemetry", daemon=True)
         self._thread.start()
 
@@ -95,8 +101,11 @@ class TelemetryPublisher:
             wall_time=time.time(),
         )
         self._seq += 1
+        t_last = self._t[-1]
         self._t, self._cols = [], {}
         data = encode(batch)
+        if self.sink is not None:
+            self.sink(data, t_last)
         with self._cv:
             if len(self._queue) >= self._max:
                 self._queue.popleft()
@@ -104,6 +113,18 @@ class TelemetryPublisher:
             self._queue.append(data)
             self.counters.batches_queued += 1
             self._cv.notify()
+
+    def drain(self, timeout_s: float = 5.0) -> bool:
+        """Flush and wait until the sender has put every queued batch (True), or timeout."""
+        self.flush()
+        deadline = time.monotonic() + timeout_s
+        while True:
+            with self._cv:
+                if not self._queue and not self._sending:
+                    return True
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.002)
 
     def close(self, timeout_s: float = 5.0) -> None:
         """Flush, let the sender drain the queue (up to timeout_s), stop it."""
@@ -122,9 +143,13 @@ class TelemetryPublisher:
                 if not self._queue:
                     return
                 data = self._queue.popleft()
+                self._sending = True
             try:
                 self._publisher.put(data)
                 self.counters.batches_published += 1
                 self.counters.bytes_published += len(data)
             except Exception:  # a put can fail when the session closes under it
                 self.counters.put_errors += 1
+            finally:
+                with self._cv:
+                    self._sending = False

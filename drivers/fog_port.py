@@ -10,7 +10,7 @@ data: garbage is counted, not thrown. Pacing frames to the data rate is the call
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 
 from drivers.serial_link import SerialLike, read_available
@@ -66,6 +66,9 @@ class FogPort:
         self.link = link
         self.counters = FogPortCounters()
         self._splitter = LineSplitter(max_line_len)
+        self.tap: Callable[[str, bytes], None] | None = None
+        """Called with ("bench_to_board" | "board_to_bench", bytes) for every write and read,
+        for the run's record."""
 
     def send_frame(self, frame: FormatAFrame) -> bool:
         """Encode and write one frame; False if the link took only part of it."""
@@ -84,6 +87,8 @@ class FogPort:
         """Write raw bytes (command replies, injected faults); False if some were not taken."""
         written = self.link.write(data)
         n = len(data) if written is None else written
+        if self.tap is not None and n:
+            self.tap("bench_to_board", bytes(data[:n]))
         self.counters.bytes_sent += n
         self.counters.bytes_dropped += len(data) - n
         return n == len(data)
@@ -110,6 +115,8 @@ class FogPort:
     def _feed(self, data: bytes) -> list[ReceivedCommand]:
         c = self.counters
         c.bytes_in += len(data)
+        if self.tap is not None:
+            self.tap("board_to_bench", bytes(data))
         before = self._splitter.overlong_lines
         lines = self._splitter.feed(data)
         c.overlong_lines += self._splitter.overlong_lines - before

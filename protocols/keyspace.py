@@ -30,8 +30,9 @@ _BENCH_ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 _ALLOWED_CHARS = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._-")
 _ZENOH_SPECIAL = "*$#?"
 
-CONTROL_VERBS: tuple[str, ...] = ("run", "abort", "fault")
-"""Verbs of the ``control/<verb>`` queryables: run a scenario, abort the run, inject a fault."""
+CONTROL_VERBS: tuple[str, ...] = ("run", "abort", "fault", "result")
+"""Verbs of the ``control/<verb>`` queryables: run a scenario, abort the run, inject a fault,
+fetch a run's result."""
 
 ANY_BENCH_ALIVE = f"{ROOT}/*/alive"
 """Liveliness key expression matching every bench, for discovery."""

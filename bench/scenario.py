@@ -1,0 +1,184 @@
+"""A scenario: what one run of the bench does (profile, board mode, duration, faults).
+
+Pure parsing and validation of a `control/run` request's params; every error names the key and
+says what is wrong, so a test engineer or a plan file can be fixed without reading code.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+from plant_sim.profiles import DISTURBANCES
+
+MODES = ("hold", "step", "follow", "position")
+CLOCKS = ("lockstep", "realtime")
+AXES = ("oa", "oe", "ie", "ia")
+MAX_DURATION_S = 3600.0
+
+FAULT_KINDS: dict[str, tuple[str, ...]] = {
+    "gyro.silence": (),
+    "gyro.drop": ("n",),
+    "gyro.corrupt": ("n",),
+    "gyro.garbage": ("nbytes",),
+    "gyro.stuck": (),
+    "gyro.freeze_sequence": (),
+    "gyro.clear_status": (),
+    "drive.error": ("axis",),
+    "drive.drop_encoder": ("axis",),
+    "drive.drop_heartbeat": ("axis",),
+    "drive.silence": (),
+    "nav.silence": (),
+}
+"""Fault kinds and their required parameters. Instant kinds (drop, corrupt, garbage, error)
+happen at `at_s`; the others hold from `at_s` for `duration_s` (to the end of the run if 0)."""
+
+INSTANT_FAULTS = frozenset({"gyro.drop", "gyro.corrupt", "gyro.garbage", "drive.error"})
+
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+
+
+class ScenarioError(ValueError):
+    """A request that cannot be a scenario; `key` is the dotted path of what is wrong."""
+
+    def __init__(self, key: str, reason: str) -> None:
+        super().__init__(f"{key}: {reason}")
+        self.key, self.reason = key, reason
+
+
+@dataclass(frozen=True)
+class Fault:
+    kind: str
+    at_s: float
+    duration_s: float = 0.0
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def instant(self) -> bool:
+        return self.kind in INSTANT_FAULTS
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    profile: str = "still"
+    duration_s: float = 2.0
+    mode: str = "hold"
+    axis: str | None = None
+    setpoint_rad: float = 0.0
+    los_cmd_rad: tuple[float, float] = (0.0, 0.0)
+    clock: str = "lockstep"
+    controller: str | None = None
+    variant: str = "none"
+    faults: tuple[Fault, ...] = ()
+    client: str = "anonymous"
+
+
+def _number(key: str, value: Any, lo: float = -math.inf, hi: float = math.inf) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ScenarioError(key, f"must be a finite number, got {value!r}")
+    if not lo <= value <= hi:
+        raise ScenarioError(key, f"must be within [{lo:g}, {hi:g}], got {value!r}")
+    return float(value)
+
+
+def _choice(key: str, value: Any, choices: tuple[str, ...] | list[str]) -> str:
+    if value not in choices:
+        raise ScenarioError(key, f"must be one of {', '.join(choices)}; got {value!r}")
+    return str(value)
+
+
+def _fault(key: str, raw: Any, duration_s: float) -> Fault:
+    if not isinstance(raw, dict):
+        raise ScenarioError(key, f"must be an object with kind and at_s, got {raw!r}")
+    kind = _choice(f"{key}.kind", raw.get("kind"), list(FAULT_KINDS))
+    at = _number(f"{key}.at_s", raw.get("at_s", 0.0), 0.0, duration_s)
+    dur = _number(f"{key}.duration_s", raw.get("duration_s", 0.0), 0.0, MAX_DURATION_S)
+    params: dict[str, Any] = {}
+    for p in FAULT_KINDS[kind]:
+        if p not in raw:
+            raise ScenarioError(f"{key}.{p}", f"required for {kind}")
+        if p == "axis":
+            params[p] = AXES.index(_choice(f"{key}.axis", raw[p], AXES))
+        else:
+            params[p] = int(_number(f"{key}.{p}", raw[p], 1, 1_000_000))
+    extra = set(raw) - {"kind", "at_s", "duration_s", *FAULT_KINDS[kind]}
+    if extra:
+        raise ScenarioError(f"{key}.{sorted(extra)[0]}", f"unknown key for {kind}")
+    return Fault(kind, at, dur, params)
+
+
+_KEYS = frozenset(
+    {
+        "name",
+        "profile",
+        "duration_s",
+        "mode",
+        "axis",
+        "setpoint_rad",
+        "los_cmd_rad",
+        "clock",
+        "controller",
+        "variant",
+        "faults",
+        "client",
+    }
+)
+
+
+def parse_scenario(
+    params: Any, controllers: tuple[str, ...], variants: tuple[str, ...]
+) -> Scenario:
+    """A `Scenario` from a request's params, or ScenarioError naming the first bad key."""
+    if not isinstance(params, dict):
+        raise ScenarioError("params", f"must be an object, got {type(params).__name__}")
+    extra = set(params) - _KEYS
+    if extra:
+        raise ScenarioError(sorted(extra)[0], f"unknown key (known: {', '.join(sorted(_KEYS))})")
+    profile = _choice("profile", params.get("profile", "still"), sorted(DISTURBANCES))
+    duration = _number("duration_s", params.get("duration_s", 2.0), 0.01, MAX_DURATION_S)
+    mode = _choice("mode", params.get("mode", "hold"), MODES)
+    axis = None
+    if mode == "step":
+        if "axis" not in params:
+            raise ScenarioError("axis", "required for mode step (oa, oe, ie or ia)")
+        axis = _choice("axis", params["axis"], AXES)
+    setpoint = _number("setpoint_rad", params.get("setpoint_rad", 0.0), -math.pi, math.pi)
+    los = params.get("los_cmd_rad", [0.0, 0.0])
+    if not isinstance(los, list | tuple) or len(los) != 2:
+        raise ScenarioError("los_cmd_rad", f"must be [pitch, yaw] in rad, got {los!r}")
+    los_cmd = (
+        _number("los_cmd_rad[0]", los[0], -1.0, 1.0),
+        _number("los_cmd_rad[1]", los[1], -1.0, 1.0),
+    )
+    clock = _choice("clock", params.get("clock", "lockstep"), CLOCKS)
+    controller = params.get("controller")
+    if controller is not None:
+        controller = _choice("controller", controller, controllers)
+    variant = _choice("variant", params.get("variant", "none"), variants)
+    raw_faults = params.get("faults", [])
+    if not isinstance(raw_faults, list):
+        raise ScenarioError("faults", f"must be a list of faults, got {raw_faults!r}")
+    faults = tuple(_fault(f"faults[{i}]", f, duration) for i, f in enumerate(raw_faults))
+    name = params.get("name", f"{mode}-{profile}")
+    if not isinstance(name, str) or not _NAME_RE.match(name):
+        raise ScenarioError("name", f"1–64 letters, digits, . _ -; got {name!r}")
+    client = params.get("client", "anonymous")
+    if not isinstance(client, str) or not _NAME_RE.match(client):
+        raise ScenarioError("client", f"1–64 letters, digits, . _ -; got {client!r}")
+    return Scenario(
+        name,
+        profile,
+        duration,
+        mode,
+        axis,
+        setpoint,
+        los_cmd,
+        clock,
+        controller,
+        variant,
+        faults,
+        client,
+    )
