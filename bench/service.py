@@ -415,9 +415,28 @@ class _Bench:
 
     # the loop -------------------------------------------------------------------------------
 
+    def _links(self) -> dict[str, int]:
+        loop = self.loop
+        fog = loop.fog.counters
+        out = {
+            "gyro_frames_sent": fog.frames_sent,
+            "gyro_frames_invalid": fog.frames_invalid,
+            "frames_from_board": loop.stats.frames_from_board,
+            "frames_to_board": loop.stats.frames_to_board,
+            "torque_frames": loop.stats.torque_frames,
+            "telemetry_batches_dropped": self.pub.counters.batches_dropped,
+        }
+        if hasattr(loop.stats, "late_ticks"):
+            out["late_ticks"] = loop.stats.late_ticks
+        if hasattr(loop.stats, "overruns"):
+            out["overruns"] = loop.stats.overruns
+        return out
+
     def _on_tick(self, tk: Any) -> None:
         run, loop = self.run_, self.loop
         run.sim_time = tk.t_s
+        if loop.stats.ticks % 100 == 0:
+            run.links = self._links()
         self.pub.add(tk.t_s, tick_sample(tk, loop.drives.torques, loop.drives.states))
         if self.t_mode is not None:
             self.los.append((tk.los_pitch_rad, tk.los_yaw_rad))
