@@ -87,7 +87,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run_serve(args: argparse.Namespace) -> int:
     from bench.service import BenchService, ServiceConfig
-    from controllers.board import CONTROLLERS
+    from bench.dut import CONTROLLERS
     from protocols.keyspace import validate_bench_id
 
     try:

@@ -243,7 +243,7 @@ class BenchService:
     # start a scenario ----------------------------------------------------------------------
 
     def _start(self, req: ControlRequest) -> ControlReply:
-        from controllers.board import CONTROLLERS, VARIANTS
+        from bench.dut import CONTROLLERS, VARIANTS
 
         try:
             scenario = parse_scenario(req.params, CONTROLLERS, VARIANTS)
