@@ -86,8 +86,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run_serve(args: argparse.Namespace) -> int:
-    from bench.service import BenchService, ServiceConfig
     from bench.dut import CONTROLLERS
+    from bench.service import BenchService, ServiceConfig
     from protocols.keyspace import validate_bench_id
 
     try:

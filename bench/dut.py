@@ -99,6 +99,7 @@ def start_board_thread(
     controller: str = "stabilizer",
     variant: str = "none",
     clock: Callable[[], float] | None = None,
+    start: bool = True,
     **board_kw: Any,
 ) -> BoardRunner:
     """The emulated board in a thread of this process, on its own ends of the wires.
@@ -115,7 +116,10 @@ def start_board_thread(
         open_bus(can_spec),
         **({"clock": clock} if clock is not None else {}),
     )
-    runner.start_thread()
+    if start:
+        runner.start_thread()
+    else:
+        runner.begin()
     return runner
 
 
@@ -192,6 +196,7 @@ def lockstep_with_board(
     plant: Plant,
     variant: str = "none",
     nav: NavEmulator | None = None,
+    threaded: bool = False,
     **board_kw: Any,
 ) -> Iterator[tuple[LockstepLoop, BoardRunner]]:
     """The bench in lockstep with the emulated board in a thread on simulated time: a fresh pty
@@ -219,8 +224,11 @@ def lockstep_with_board(
             f"virtual:{channel}",
             variant=variant,
             clock=lambda: loop.last.t_s,
+            start=threaded,
             **board_kw,
         )
+        if not threaded:
+            loop.board_pump = board.pump
         try:
             yield loop, board
         finally:

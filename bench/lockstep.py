@@ -64,6 +64,11 @@ class LockstepLoop:
     ) -> None:
         self.plant, self.fog, self.drives, self.bus = plant, fog, drives, bus
         self.nav = nav
+        self.board_pump: Callable[[float], None] | None = None
+        """Set to the in-process board's `BoardRunner.pump` to run it on this thread, right
+        after each tick's frames are written (no thread handoff); None: a board that runs by
+        itself (a thread, a process, a real board that supports lockstep)."""
+        self._idle_pumps = 0
         self.board_wait_s, self.idle_wait_s = board_wait_s, idle_wait_s
         self.clock = clock
         self.stats = LockstepStats()
@@ -78,13 +83,34 @@ class LockstepLoop:
             send_raw(self.bus, arb, data)
             self.stats.frames_to_board += 1
 
+    def _pumped_idle(self) -> bool:
+        """Not waiting for torques: two empty pumps mean the board has nothing more to say."""
+        self._idle_pumps += 1
+        if self._idle_pumps >= 2:
+            self._idle_pumps = 0
+            return True
+        return False
+
     def _receive(self, t: float, deadline: float, want_torques: bool) -> bool:
         """Take the board's frames until it has sent one torque per drive (or the deadline)."""
         got: set[int] = set()
         self._torques_this_tick = 0
+        pump = self.board_pump
         while True:
             remaining = deadline - self.clock()
-            frame = self.bus.recv(timeout=max(0.0, remaining))  # type: ignore[attr-defined]
+            if pump is not None:
+                frame = self.bus.recv(timeout=0.0)  # type: ignore[attr-defined]
+                if frame is None:
+                    if remaining <= 0.0:
+                        return not want_torques
+                    pump(min(remaining, 0.001))
+                    frame = self.bus.recv(timeout=0.0)  # type: ignore[attr-defined]
+                    if frame is None:
+                        if not want_torques and self._pumped_idle():
+                            return True
+                        continue
+            else:
+                frame = self.bus.recv(timeout=max(0.0, remaining))  # type: ignore[attr-defined]
             if frame is None:
                 return not want_torques
             self.stats.frames_from_board += 1

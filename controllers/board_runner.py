@@ -87,31 +87,43 @@ class BoardRunner:
 
     def run(self, duration_s: float | None = None) -> RunnerStats:
         """Loop until `stop()` (or for `duration_s`); returns the statistics."""
-        fw = self.firmware
         t_end = None if duration_s is None else self.clock() + duration_s
-        self._send(fw.start(self.clock()))
+        self.begin()
         while not self._stop.is_set():
             now = self.clock()
             if t_end is not None and now >= t_end:
                 break
-            self.stats.loops += 1
-            data = read_available(self.serial, timeout=POLL_S)
-            if data:
-                w_in = self.timer()
-                t_in = self.clock()
-                self.stats.serial_bytes_in += len(data)
-                self._drain_can(t_in)
-                ticks = fw.counters["frames"]
-                out = fw.on_serial(data, t_in)
-                self._send(out)
-                if fw.counters["frames"] > ticks:
-                    cycle = self.timer() - w_in
-                    fw.timing.record(cycle)
-                    if len(self.stats.cycles_s) < self._keep:
-                        self.stats.cycles_s.append(cycle)
-            self._drain_can(self.clock())
-            self._send(fw.poll(self.clock()))
+            self.pump(POLL_S)
         return self.stats
+
+    def begin(self) -> None:
+        """Power-up: the firmware's start-up messages (gyro configuration) go out."""
+        self._send(self.firmware.start(self.clock()))
+
+    def pump(self, wait_s: float = 0.0) -> None:
+        """One pass of the loop: gyro bytes (waiting up to `wait_s` for them), CAN, timers.
+
+        `run` calls it forever; a lockstep bench may call it itself, on its own thread, right
+        after it has written the tick's frames — the bytes still cross the real pty and bus,
+        without a thread handoff per tick."""
+        fw = self.firmware
+        self.stats.loops += 1
+        data = read_available(self.serial, timeout=wait_s)
+        if data:
+            w_in = self.timer()
+            t_in = self.clock()
+            self.stats.serial_bytes_in += len(data)
+            self._drain_can(t_in)
+            ticks = fw.counters["frames"]
+            out = fw.on_serial(data, t_in)
+            self._send(out)
+            if fw.counters["frames"] > ticks:
+                cycle = self.timer() - w_in
+                fw.timing.record(cycle)
+                if len(self.stats.cycles_s) < self._keep:
+                    self.stats.cycles_s.append(cycle)
+        self._drain_can(self.clock())
+        self._send(fw.poll(self.clock()))
 
     def _drain_can(self, t: float) -> None:
         while True:

@@ -1,6 +1,7 @@
 """Benchmark: the bench's two clocks with the emulated board behind real wires.
 
-Lockstep: simulated seconds per wall second with the board in a thread (pty + virtual bus),
+Lockstep: simulated seconds per wall second with the board in-process (pty + virtual bus),
+pumped on the bench's thread and in a thread of its own,
 against plain `mj_step` of the same plant in the same run (the ceiling). Real time: 10 s at
 1 kHz against the board as its own process over the SLCAN bridge: cycle jitter p50/p99/max,
 command latency, overruns, and the run's validity against the 200 µs p99 budget.
@@ -30,8 +31,9 @@ def _drives() -> DriveBank:
     return DriveBank([PEAK_TORQUE_NM[j] for j in JOINTS])
 
 
-def lockstep_speed() -> tuple[float, float]:
-    """(lockstep simulated s per wall s, plain mj_step simulated s per wall s)."""
+def lockstep_speed() -> tuple[float, float, float]:
+    """Simulated s per wall s: lockstep with the board pumped on the bench's thread, with the
+    board in its own thread, and plain mj_step."""
     plant = Plant(PlantConfig(), disturbance("thesis_1"))
     model = mujoco.MjModel.from_xml_string(plant.xml)
     data = mujoco.MjData(model)
@@ -40,12 +42,14 @@ def lockstep_speed() -> tuple[float, float]:
     for _ in range(n):
         mujoco.mj_step(model, data)
     plain = LOCKSTEP_S / (time.perf_counter() - t0)
-    speeds = []
+    speeds: dict[bool, list[float]] = {False: [], True: []}
     for rep in range(3):
-        plant = Plant(PlantConfig(), disturbance("thesis_1"))
-        with lockstep_with_board(f"bench-lockstep-{rep}", plant) as (loop, _):
-            speeds.append(loop.run(LOCKSTEP_S).speed)
-    return statistics.median(speeds), plain
+        for threaded in (False, True):
+            plant = Plant(PlantConfig(), disturbance("thesis_1"))
+            name = f"bench-lockstep-{rep}-{threaded}"
+            with lockstep_with_board(name, plant, threaded=threaded) as (loop, _):
+                speeds[threaded].append(loop.run(LOCKSTEP_S).speed)
+    return statistics.median(speeds[False]), statistics.median(speeds[True]), plain
 
 
 def realtime_jitter() -> None:
@@ -74,12 +78,16 @@ def realtime_jitter() -> None:
 
 
 def main() -> None:
-    lock, plain = lockstep_speed()
-    print("Lockstep, emulated board in a thread over a pty + virtual bus (median of 3)")
-    print(f"  plain mj_step (baseline)   {plain:8.1f} simulated s per wall s   1.000×")
+    lock, threaded, plain = lockstep_speed()
+    print("Lockstep, emulated board in-process over a pty + virtual bus (median of 3)")
+    print(f"  plain mj_step (baseline)        {plain:8.1f} simulated s per wall s   1.000×")
     print(
-        f"  lockstep bench + board     {lock:8.1f} simulated s per wall s   "
+        f"  board pumped on bench thread    {lock:8.1f} simulated s per wall s   "
         f"{lock / plain:.3f}×   (goal: ≥ 10× real time)"
+    )
+    print(
+        f"  board in its own thread         {threaded:8.1f} simulated s per wall s   "
+        f"{threaded / plain:.3f}×"
     )
     realtime_jitter()
 

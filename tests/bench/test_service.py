@@ -220,3 +220,17 @@ def test_a_subscriber_in_another_process_counts_every_sample_of_a_run(bench) -> 
         assert got["samples"] == res["telemetry_samples"] == res["ticks"]
     finally:
         proc.kill()
+
+
+def test_a_real_time_run_against_the_board_process(bench) -> None:
+    """clock=realtime: the emulated board as its own process behind an SLCAN pty, on the wall
+    clock; the result carries the run's timing and its validity."""
+    _, client, _ = bench
+    rep = client.control("run", profile="still", duration_s=1.5, clock="realtime")
+    assert rep.ok, rep.message
+    res = client.wait_result(rep.data["run_id"])
+    assert res["outcome"] == "completed" and res["clock"] == "realtime", res
+    assert res["armed"] and res["board_state"] == "RUNNING", res
+    assert "jitter_p99_us" in res and "latency_p50_us" in res and "timing_valid" in res
+    assert res["telemetry_samples"] == res["ticks"]
+    assert res["los_pp_pitch_rad"] < 1e-3
