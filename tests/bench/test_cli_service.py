@@ -105,3 +105,13 @@ def test_status_without_a_bench_says_so() -> None:
 def test_serve_refuses_a_bad_bench_id() -> None:
     r = _bench("serve", "--bench-id", "a/b", "--port", str(free_tcp_port()), "--duration", "1")
     assert r.returncode == 2 and "--bench-id" in r.stderr and "'/'" in r.stderr
+
+
+def test_the_lab_zenoh_config_loads() -> None:
+    import zenoh
+
+    from bench.cli_service import DEFAULT_PORT
+
+    config = zenoh.Config.from_file("deploy/zenoh/lab.json5")
+    assert json.loads(config.get_json("listen/endpoints")) == [f"tcp/0.0.0.0:{DEFAULT_PORT}"]
+    assert json.loads(config.get_json("scouting/multicast/enabled")) is False
