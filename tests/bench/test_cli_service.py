@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -112,6 +113,7 @@ def test_the_lab_zenoh_config_loads() -> None:
 
     from bench.cli_service import DEFAULT_PORT
 
-    config = zenoh.Config.from_file("deploy/zenoh/lab.json5")
+    lab = Path(__file__).resolve().parents[2] / "deploy" / "zenoh" / "lab.json5"
+    config = zenoh.Config.from_file(str(lab))
     assert json.loads(config.get_json("listen/endpoints")) == [f"tcp/0.0.0.0:{DEFAULT_PORT}"]
     assert json.loads(config.get_json("scouting/multicast/enabled")) is False
