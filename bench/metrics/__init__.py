@@ -1,0 +1,1 @@
+"""Measurements of a run, as pure functions of its time series (numpy arrays, SI units)."""
