@@ -606,8 +606,10 @@ class _Bench:
     def _measurements(self) -> dict[str, Any]:
         if not self.los:
             return {}
+        # when the mode command went out: where a step's response starts
         a = np.array(self.los)
         return {
+            "t_mode_s": self.t_mode,
             "los_pp_pitch_rad": float(np.ptp(a[:, 0])),
             "los_pp_yaw_rad": float(np.ptp(a[:, 1])),
             "los_rms_pitch_rad": float(np.sqrt(np.mean(a[:, 0] ** 2))),

@@ -1,0 +1,106 @@
+"""`bench run` against the emulated board: the good board passes; each deliberately broken
+variant fails, and the report names the case and the measurement that caught it."""
+
+from __future__ import annotations
+
+import json
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from bench.cli import main
+
+PLAN = """\
+[plan]
+name = "small"
+
+[[cases]]
+name = "step-oe"
+kind = "step"
+axis = "oe"
+amplitude_rad = 0.3
+duration_s = 0.4
+limits = { settling_time_s = "<= 0.1", overshoot_pct = "< 10" }
+
+[[cases]]
+name = "hold-1"
+kind = "stabilization"
+profile = "thesis_1"
+duration_s = 3.0
+window_start_s = 2.0
+window_s = 1.0
+limits = { los_pp_pitch_urad = "<= 1000", los_pp_yaw_urad = "<= 1000" }
+
+[[cases]]
+name = "gyro-dropout"
+kind = "fault_reaction"
+fault = { kind = "gyro.silence", at_s = 0.3, duration_s = 0.2 }
+limits = { torques_zero_ms = "<= 10", drives_idle_ms = "<= 20" }
+"""
+
+
+def _run(tmp_path: Path, *extra: str) -> tuple[int, dict, Path]:
+    plan = tmp_path / "plan.toml"
+    plan.write_text(PLAN)
+    out = tmp_path / "out"
+    code = main(["run", str(plan), "--out", str(out), *extra])
+    return code, json.loads((out / "results.json").read_text()), out
+
+
+def _case(results: dict, name: str) -> dict:
+    return next(c for c in results["cases"] if c["case"] == name)
+
+
+def test_the_good_board_passes_and_the_reports_are_written(tmp_path: Path, capsys) -> None:
+    code, res, out = _run(tmp_path)
+    printed = capsys.readouterr().out
+    assert code == 0 and res["passed"], printed
+    assert "3 of 3 cases passed" in printed
+    assert res["simulated_s"] > 4.0 and res["wall_s"] > 0
+    step = _case(res, "step-oe")
+    settle = next(m for m in step["measurements"] if m["name"] == "settling_time_s")
+    assert settle["passed"] and settle["value"] <= 0.1 and settle["limit"] == "<= 0.1"
+    suite = ET.parse(out / "junit.xml").getroot()
+    assert suite.get("tests") == "3" and suite.get("failures") == "0"
+    assert len(list((out / "runs").glob("*/record.mcap"))) == 3
+
+
+@pytest.mark.parametrize(
+    ("variant", "case", "measurement"),
+    [
+        ("wrong_sign", "hold-1", "los_pp_yaw_urad"),
+        ("unstable", "step-oe", "overshoot_pct"),
+        ("late", "hold-1", "los_pp_pitch_urad"),
+        ("noisy", "hold-1", "los_pp_pitch_urad"),
+    ],
+)
+def test_a_broken_board_fails_with_the_case_and_measurement(
+    tmp_path: Path, capsys, variant: str, case: str, measurement: str
+) -> None:
+    code, res, out = _run(tmp_path, "--fault", variant)
+    printed = capsys.readouterr().out
+    assert code == 1 and not res["passed"]
+    assert f"BROKEN VARIANT {variant}" in printed
+    c = _case(res, case)
+    assert c["verdict"] == "FAIL", c["why"]
+    failed = [m["name"] for m in c["measurements"] if m["limit"] and not m["passed"]]
+    assert measurement in failed and measurement in c["why"]
+    suite = ET.parse(out / "junit.xml").getroot()
+    assert int(suite.get("failures")) >= 1
+
+
+def test_a_silent_board_fails_as_never_armed(tmp_path: Path, capsys) -> None:
+    code, res, _ = _run(tmp_path, "--fault", "silent", "--select", "step-*")
+    assert code == 1
+    c = _case(res, "step-oe")
+    assert c["verdict"] == "FAIL" and "never armed" in c["why"]
+
+
+def test_a_bad_plan_is_refused_before_anything_runs(tmp_path: Path, capsys) -> None:
+    plan = tmp_path / "bad.toml"
+    plan.write_text(PLAN.replace('axis = "oe"', 'axis = "up"'))
+    assert main(["run", str(plan), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert f"{plan}:7: cases[0].axis: must be one of" in err
+    assert not (tmp_path / "o").exists()
