@@ -64,6 +64,9 @@ class LockstepLoop:
     ) -> None:
         self.plant, self.fog, self.drives, self.bus = plant, fog, drives, bus
         self.nav = nav
+        self.frame_tap: Callable[[str, int, bytes, object], None] | None = None
+        """Called with (direction, id, data, decoded message) for every CAN frame this loop
+        sends or receives, in the loop's thread (the run's record)."""
         self.board_pump: Callable[[float], None] | None = None
         """Set to the in-process board's `BoardRunner.pump` to run it on this thread, right
         after each tick's frames are written (no thread handoff); None: a board that runs by
@@ -78,10 +81,13 @@ class LockstepLoop:
         self._torques_this_tick = 0
 
     def _send(self, messages: list) -> None:
+        tap = self.frame_tap
         for msg in messages:
             arb, data = encode_any(msg)
             send_raw(self.bus, arb, data)
             self.stats.frames_to_board += 1
+            if tap is not None:
+                tap("bench_to_board", arb, data, msg)
 
     def _pumped_idle(self) -> bool:
         """Not waiting for torques: two empty pumps mean the board has nothing more to say."""
@@ -115,6 +121,8 @@ class LockstepLoop:
                 return not want_torques
             self.stats.frames_from_board += 1
             msg = decode_any_frame(frame)
+            if self.frame_tap is not None:
+                self.frame_tap("board_to_bench", frame.arbitration_id, bytes(frame.data), msg)
             if isinstance(msg, BoardStatus):
                 self.stats.last_status = msg
             self._send(self.drives.on_message(msg, t))

@@ -97,6 +97,9 @@ class RealtimeLoop:
     ) -> None:
         self.plant, self.fog, self.drives, self.bus, self.clock = plant, fog, drives, bus, clock
         self.nav = nav
+        self.frame_tap: Callable[[str, int, bytes, object], None] | None = None
+        """Called with (direction, id, data, decoded message) for every CAN frame this loop
+        sends or receives, in the loop's thread (the run's record)."""
         self.dt = 1.0 / plant.config.tick_rate_hz
         self.stats = RealtimeStats()
         self.last: PlantTick = plant.step([0.0] * len(drives))
@@ -104,10 +107,13 @@ class RealtimeLoop:
         self._frame_sent_at: float | None = None
 
     def _send(self, messages: list) -> None:
+        tap = self.frame_tap
         for msg in messages:
             arb, data = encode_any(msg)
             send_raw(self.bus, arb, data)
             self.stats.frames_to_board += 1
+            if tap is not None:
+                tap("bench_to_board", arb, data, msg)
 
     def _drain(self, t_sim: float, wait_s: float = 0.0) -> None:
         """Take every frame the board has sent; with `wait_s`, keep waiting that long for more,
@@ -123,6 +129,8 @@ class RealtimeLoop:
             now = self.clock()
             self.stats.frames_from_board += 1
             msg = decode_any_frame(frame)
+            if self.frame_tap is not None:
+                self.frame_tap("board_to_bench", frame.arbitration_id, bytes(frame.data), msg)
             if isinstance(msg, SetInputTorque):
                 self.stats.torque_frames += 1
                 if self._frame_sent_at is not None:

@@ -462,40 +462,17 @@ class _Bench:
             "position": BoardMode.POSITION,
         }[s.mode]
         axis = GimbalAxis(AXES.index(s.axis)) if s.axis else GimbalAxis(0)
+        msgs = [BoardCommand(mode, axis, s.setpoint_rad)]
         if s.mode == "follow":
-            send_raw(self.loop.bus, *encode_any(BoardLosCommand(*s.los_cmd_rad)))
-        send_raw(self.loop.bus, *encode_any(BoardCommand(mode, axis, s.setpoint_rad)))
+            msgs.insert(0, BoardLosCommand(*s.los_cmd_rad))
+        for msg in msgs:
+            arb, data = encode_any(msg)
+            send_raw(self.loop.bus, arb, data)
+            self._frame("bench_to_board", arb, data, msg)
         self.t_mode = self.loop.last.t_s
 
-    def _tap(self, channel: str):
-        """A bus on the bench's virtual channel that sees every frame, for the record."""
-        import can
-
-        from protocols.board_messages import decode_any_frame
-
-        tap = can.Bus(interface="virtual", channel=channel)
-        board_side = {"Set", "Estop", "Clear", "Board"}
-
-        def on_frame(msg: can.Message) -> None:
-            decoded = decode_any_frame(msg)
-            name = type(decoded).__name__
-            direction = (
-                "board_to_bench"
-                if any(name.startswith(p) for p in board_side)
-                else "bench_to_board"
-            )
-            self.rec.can_frame(
-                direction,
-                msg.arbitration_id,
-                bytes(msg.data),
-                self.run_.sim_time,
-                remote=msg.is_remote_frame,
-                extended=msg.is_extended_id,
-                decoded=repr(decoded),
-            )
-
-        notifier = can.Notifier(tap, [on_frame], timeout=0.05)
-        return tap, notifier
+    def _frame(self, direction: str, arb: int, data: bytes, msg: object) -> None:
+        self.rec.can_frame(direction, arb, data, self.run_.sim_time, decoded=type(msg).__name__)
 
     def run(self) -> dict[str, Any]:
         from bench.nav_emulator import NavEmulator
@@ -508,36 +485,33 @@ class _Bench:
         nav = NavEmulator(c.nav_hz) if c.nav_hz > 0 else None
         controller = s.controller or c.controller
         channel = f"bench-{c.bench_id}-{next(_channels)}-{self.run_.run_id}"
-        tap, notifier = self._tap(channel)
-        try:
-            if s.clock == "lockstep":
-                from bench.dut import lockstep_with_board
+        if s.clock == "lockstep":
+            from bench.dut import lockstep_with_board
 
-                with lockstep_with_board(
-                    channel, plant, s.variant, nav=nav, controller=controller
-                ) as (loop, board):
-                    self.loop = loop
-                    loop.fog.port.tap = lambda d, b: self.rec.serial(d, b, self.run_.sim_time)
-                    armed = self._warm_up(lambda: board.firmware.state is BoardState.RUNNING)
-                    self._command_mode()
-                    w0 = time.perf_counter()
-                    stats = self._ticks(loop, s.duration_s)
-                    out = {
-                        "clock": "lockstep",
-                        "late_ticks": loop.stats.late_ticks,
-                        "speed": round(s.duration_s / (time.perf_counter() - w0), 3),
-                        "board_state": board.firmware.state.name,
-                        "board_faults": [
-                            f.name for f in type(board.firmware.faults) if f & board.firmware.faults
-                        ],
-                        "armed": armed,
-                    }
-            else:
-                out = self._realtime(plant, nav, controller, channel)
-                stats = {}
-        finally:
-            notifier.stop()
-            tap.shutdown()
+            with lockstep_with_board(channel, plant, s.variant, nav=nav, controller=controller) as (
+                loop,
+                board,
+            ):
+                self.loop = loop
+                loop.frame_tap = self._frame
+                loop.fog.port.tap = lambda d, b: self.rec.serial(d, b, self.run_.sim_time)
+                armed = self._warm_up(lambda: board.firmware.state is BoardState.RUNNING)
+                self._command_mode()
+                w0 = time.perf_counter()
+                stats = self._ticks(loop, s.duration_s)
+                out = {
+                    "clock": "lockstep",
+                    "late_ticks": loop.stats.late_ticks,
+                    "speed": round(s.duration_s / (time.perf_counter() - w0), 3),
+                    "board_state": board.firmware.state.name,
+                    "board_faults": [
+                        f.name for f in type(board.firmware.faults) if f & board.firmware.faults
+                    ],
+                    "armed": armed,
+                }
+        else:
+            out = self._realtime(plant, nav, controller, channel)
+            stats = {}
         out.update(stats)
         out.update(self._measurements())
         return out
@@ -579,6 +553,7 @@ class _Bench:
                 nav=nav,
             )
             self.loop = loop
+            loop.frame_tap = self._frame
             loop.fog.port.tap = lambda d, x: self.rec.serial(d, x, self.run_.sim_time)
             state = {"ran": False}
 
