@@ -17,7 +17,8 @@ $(STAMP): pyproject.toml requirements.lock
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	@$(VENV)/bin/bench selfcheck
+	@$(VENV)/bin/bench selfcheck > /dev/null || $(VENV)/bin/bench selfcheck
+	@$(VENV)/bin/bench run bench/plans/default.toml --jobs 2 --out reports/demo
 
 test: $(STAMP)
 	@$(VENV)/bin/ruff check .

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import fnmatch
 import math
+import threading
 import time
 from datetime import datetime
 from pathlib import Path
@@ -41,6 +42,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default=None, help="output folder (default reports/<time>)")
     p.add_argument("--controller", default=None, help="override the plan's board controller")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="run cases on this many local benches at once (separate processes)",
+    )
     p.add_argument(
         "--fault",
         default=None,
@@ -120,22 +127,45 @@ def run_plan_cli(args: argparse.Namespace) -> int:
     controllers = [plan.controller] + ([] if args.no_compare else list(plan.comparisons))
     out = Path(args.out or Path("reports") / datetime.now().strftime("%Y%m%d-%H%M%S"))
     w0 = time.perf_counter()
-    with _Bench(plan, out) as client:
-        col = Collector()
-        subs = client.subscribe(col.on_batch, col.on_event)
-        results = []
-        jobs = [(c, ctl, k) for ctl in controllers for c in cases for k in range(args.repeat)]
+    jobs = [(c, ctl, k) for ctl in controllers for c in cases for k in range(args.repeat)]
+    if args.jobs < 1:
+        raise CliError(f"--jobs must be ≥ 1, got {args.jobs}")
+    if args.jobs > 1 and plan.target != "local":
+        raise CliError("--jobs > 1 needs local benches (the plan's bench.target is zenoh)")
+    results: list[Any] = [None] * len(jobs)
+    with _Benches(plan, out, min(args.jobs, len(jobs))) as clients:
         bar = Progress(f"plan {plan.name}", len(jobs), "cases")
-        for n, (case, ctl, k) in enumerate(jobs):
-            bar.update(n, f"{case.name} ({ctl})")
-            r = run_case(client, col, case, ctl, plan.clock, plan.variant)
-            if args.repeat > 1:
-                r.case = f"{case.name}#{k + 1}"
-            results.append(r)
+        todo = list(enumerate(jobs))
+        lock = threading.Lock()
+        done = [0]
+
+        def worker(client: Any) -> None:
+            col = Collector()
+            subs = client.subscribe(col.on_batch, col.on_event)
+            try:
+                while True:
+                    with lock:
+                        if not todo:
+                            return
+                        i, (case, ctl, k) = todo.pop(0)
+                        bar.update(done[0], f"{case.name} ({ctl})")
+                    r = run_case(client, col, case, ctl, plan.clock, plan.variant)
+                    if args.repeat > 1:
+                        r.case = f"{case.name}#{k + 1}"
+                    with lock:
+                        results[i] = r
+                        done[0] += 1
+            finally:
+                for sub in subs:
+                    sub.undeclare()
+
+        threads = [threading.Thread(target=worker, args=(c,), daemon=True) for c in clients]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
         bar.update(len(jobs))
         bar.close()
-        for s in subs:
-            s.undeclare()
     wall = time.perf_counter() - w0
     write_results(out, plan, results, wall)
     main = [r for r in results if r.controller == plan.controller]
@@ -170,43 +200,92 @@ def run_plan_cli(args: argparse.Namespace) -> int:
     return 0 if passed == len(main) else 1
 
 
-class _Bench:
-    """The bench a plan names: a local one started here (on loopback), or a remote one."""
+class _Benches:
+    """The benches a plan runs on: local ones started here (loopback), or the remote one.
 
-    def __init__(self, plan: Any, out: Path) -> None:
-        self.plan, self.out = plan, out
-        self.service = self.server = None
+    One local bench runs in this process; with --jobs N, N benches run as `bench serve`
+    processes, so that cases run in parallel on the machine's cores."""
 
-    def __enter__(self) -> Any:
+    def __init__(self, plan: Any, out: Path, n: int) -> None:
+        self.plan, self.out, self.n = plan, out, n
+        self.services: list[Any] = []
+        self.procs: list[Any] = []
+        self.sessions: list[Any] = []
+
+    def __enter__(self) -> list[Any]:
+        import subprocess
+        import sys
+
         from bench.client import BenchClient
         from bench.zenoh_link import free_tcp_port, open_session
 
         p = self.plan
-        if p.target == "local":
+        ids, endpoints = [], []
+        if p.target != "local":
+            ids, endpoints = [p.bench_id], [p.connect]
+        elif self.n == 1:
             from bench.service import BenchService, ServiceConfig
 
             port = free_tcp_port()
-            self.server = open_session(listen_port=port)
-            self.service = BenchService(
-                self.server, ServiceConfig(bench_id=p.bench_id, record_dir=self.out / "runs")
-            ).start()
-            endpoint = f"tcp/127.0.0.1:{port}"
+            server = open_session(listen_port=port)
+            self.sessions.append(server)
+            self.services.append(
+                BenchService(
+                    server, ServiceConfig(bench_id=p.bench_id, record_dir=self.out / "runs")
+                ).start()
+            )
+            ids, endpoints = [p.bench_id], [f"tcp/127.0.0.1:{port}"]
         else:
-            endpoint = p.connect
-        self.session = open_session(connect=[endpoint])
-        client = BenchClient(self.session, p.bench_id)
-        for _ in range(50):
-            try:
-                client.status()
-                break
-            except Exception:
-                time.sleep(0.1)
-        else:
-            raise CliError(f"no bench {p.bench_id!r} answers at {endpoint}")
-        return client
+            for k in range(self.n):
+                port = free_tcp_port()
+                bench_id = f"{p.bench_id}-{k + 1}"
+                self.procs.append(
+                    subprocess.Popen(
+                        [
+                            sys.executable,
+                            "-m",
+                            "bench.cli",
+                            "serve",
+                            "--bench-id",
+                            bench_id,
+                            "--port",
+                            str(port),
+                            "--record-dir",
+                            str(self.out / "runs"),
+                        ],
+                        stdout=subprocess.DEVNULL,
+                        stderr=subprocess.PIPE,
+                        text=True,
+                    )
+                )
+                ids.append(bench_id)
+                endpoints.append(f"tcp/127.0.0.1:{port}")
+        clients = []
+        for bench_id, endpoint in zip(ids, endpoints, strict=True):
+            session = open_session(connect=[endpoint])
+            self.sessions.insert(0, session)
+            client = BenchClient(session, bench_id)
+            for _ in range(100):
+                try:
+                    client.status()
+                    break
+                except Exception:
+                    time.sleep(0.1)
+            else:
+                self.__exit__()
+                raise CliError(f"no bench {bench_id!r} answers at {endpoint}")
+            clients.append(client)
+        return clients
 
     def __exit__(self, *exc: object) -> None:
-        self.session.close()
-        if self.service is not None:
-            self.service.close()
-            self.server.close()
+        for service in self.services:
+            service.close()
+        for session in self.sessions:
+            session.close()
+        for proc in self.procs:
+            proc.terminate()
+        for proc in self.procs:
+            try:
+                proc.wait(timeout=30)
+            except Exception:
+                proc.kill()
