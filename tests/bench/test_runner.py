@@ -104,3 +104,11 @@ def test_a_bad_plan_is_refused_before_anything_runs(tmp_path: Path, capsys) -> N
     err = capsys.readouterr().err
     assert f"{plan}:7: cases[0].axis: must be one of" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_jobs_run_cases_on_bench_processes_in_parallel(tmp_path: Path, capsys) -> None:
+    code, res, out = _run(tmp_path, "--jobs", "2", "--repeat", "2", "--select", "step-*")
+    assert code == 0, capsys.readouterr().out
+    assert [c["case"] for c in res["cases"]] == ["step-oe#1", "step-oe#2"]
+    assert all(c["verdict"] == "PASS" for c in res["cases"])
+    assert len(list((out / "runs").glob("*/record.mcap"))) == 2
