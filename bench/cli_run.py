@@ -152,6 +152,8 @@ def run_plan_cli(args: argparse.Namespace) -> int:
                     r = run_case(client, col, case, ctl, plan.clock, plan.variant)
                     if args.repeat > 1:
                         r.case = f"{case.name}#{k + 1}"
+                    if ctl != plan.controller:
+                        r.series = None  # only the plan's board is plotted
                     with lock:
                         results[i] = r
                         done[0] += 1
@@ -168,6 +170,10 @@ def run_plan_cli(args: argparse.Namespace) -> int:
         bar.close()
     wall = time.perf_counter() - w0
     write_results(out, plan, results, wall)
+    from bench.report import write_report
+
+    series = {i: r.series for i, r in enumerate(results) if getattr(r, "series", None)}
+    report = write_report(out, plan, results, series, wall)
     main = [r for r in results if r.controller == plan.controller]
     rows = []
     for r in main:
@@ -194,8 +200,8 @@ def run_plan_cli(args: argparse.Namespace) -> int:
         print(format_table(("case", *controllers), crow))
     passed = sum(r.verdict == PASS for r in main)
     print(
-        f"\n{passed} of {len(main)} cases passed; results in {out}/ "
-        f"(results.json, junit.xml, runs/); {wall:.1f} s"
+        f"\n{passed} of {len(main)} cases passed in {wall:.1f} s; report: {report} "
+        f"(and results.json, junit.xml, runs/ next to it)"
     )
     return 0 if passed == len(main) else 1
 

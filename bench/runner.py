@@ -24,6 +24,7 @@ from bench.metrics import step as stepm
 from bench.plan import Case, Plan
 
 PASS, FAIL, INVALID = "PASS", "FAIL", "INVALID"
+_PLOTTED = {"joint", "los", "torque_applied", "drive", "base"}
 
 
 @dataclass
@@ -222,6 +223,7 @@ def run_case(
     while col.samples() < result.get("telemetry_samples", 0) and time.monotonic() < deadline:
         time.sleep(0.02)
     t, cols = col.series()
+    series = (t, {k: v for k, v in cols.items() if k.split(".")[0] in _PLOTTED})
     res = CaseResult(
         case.name,
         case.kind,
@@ -252,6 +254,7 @@ def run_case(
             res.verdict = FAIL if failed else PASS
             res.why = "; ".join(f"{m.name} = {m.value:.4g} (limit {m.limit})" for m in failed)
     res.wall_s = time.perf_counter() - w0
+    res.series = series  # type: ignore[attr-defined]  # for the report, not in results.json
     return res
 
 

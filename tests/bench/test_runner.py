@@ -64,6 +64,11 @@ def test_the_good_board_passes_and_the_reports_are_written(tmp_path: Path, capsy
     suite = ET.parse(out / "junit.xml").getroot()
     assert suite.get("tests") == "3" and suite.get("failures") == "0"
     assert len(list((out / "runs").glob("*/record.mcap"))) == 3
+    report = (out / "report.html").read_text()
+    assert report.count("<svg") == 3, "a plot per case"
+    assert "3 of 3 cases passed" in report and "settling limit 0.1 s" in report
+    for name in ("step-oe", "hold-1", "gyro-dropout"):
+        assert f"<figure id='{name}'>" in report
 
 
 @pytest.mark.parametrize(
