@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import gc
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ from protocols.board_messages import BoardStatus, decode_any_frame, encode_any, 
 from protocols.cansimple import SetInputTorque
 
 SPIN_S = 0.0003
+SWITCH_INTERVAL_S = 0.0002
 """The last stretch before a deadline is spun, not slept: sleep wakes up late by ~50–100 µs."""
 
 
@@ -148,9 +150,14 @@ class RealtimeLoop:
         gc.freeze()
         gc_was_on = gc.isenabled()
         gc.disable()  # a cyclic collection is a multi-ms pause: none inside the timed loop
+        switch = sys.getswitchinterval()
+        # other threads of this process (telemetry sender, recorder, SLCAN bridge) give the GIL
+        # back within this, not CPython's default 5 ms, which is five whole ticks
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
         try:
             self._ticks(n, on_tick)
         finally:
+            sys.setswitchinterval(switch)
             if gc_was_on:
                 gc.enable()
             gc.unfreeze()

@@ -61,8 +61,15 @@ class Recorder:
     """Writes one run's record; `close()` adds the MCAP summary (a killed run has none)."""
 
     def __init__(
-        self, path: str | Path, bench_id: str, flush_interval_s: float = 0.1, can_log: bool = True
+        self,
+        path: str | Path,
+        bench_id: str,
+        flush_interval_s: float = 0.1,
+        can_log: bool = True,
+        background: bool = False,
     ) -> None:
+        """`background`: raw frames (gyro bytes, CAN) are formatted and written by a thread of
+        the recorder's own, so a real-time loop pays only a queue append per frame."""
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = self.path.open("wb")
@@ -94,6 +101,13 @@ class Recorder:
             self._asc = can.ASCWriter(str(self.path.with_suffix(".asc")))
         self._closed = False
         self._lock = threading.Lock()
+        self._cv = threading.Condition()
+        self._pending: list[tuple[Any, tuple, dict]] = []
+        self._stopping = False
+        self._thread: threading.Thread | None = None
+        if background:
+            self._thread = threading.Thread(target=self._write_loop, name="recorder", daemon=True)
+            self._thread.start()
 
     def telemetry(self, payload: bytes, t_s: float) -> None:
         """One encoded `protocols.telemetry` batch (JSON bytes), stamped with its last sample."""
@@ -102,11 +116,11 @@ class Recorder:
     def event(self, payload: bytes, t_s: float) -> None:
         self._write("/events", payload, t_s)
 
-    def serial(self, direction: str, data: bytes, t_s: float) -> None:
+    def _serial_now(self, direction: str, data: bytes, t_s: float) -> None:
         rec = {"direction": direction, "hex": data.hex(), "length": len(data)}
         self._write("/serial/gyro", json.dumps(rec).encode(), t_s)
 
-    def can_frame(
+    def _can_frame_now(
         self,
         direction: str,
         arbitration_id: int,
@@ -143,11 +157,59 @@ class Recorder:
                     )
                 )
 
+    def serial(self, direction: str, data: bytes, t_s: float) -> None:
+        """Bytes on the gyro line; with `background`, written by the recorder's thread."""
+        self._submit(self._serial_now, (direction, data, t_s), {})
+
+    def can_frame(
+        self,
+        direction: str,
+        arbitration_id: int,
+        data: bytes,
+        t_s: float,
+        *,
+        remote: bool = False,
+        extended: bool = False,
+        decoded: str | None = None,
+    ) -> None:
+        """One CAN frame, both to the MCAP and the ASC log."""
+        kw = {"remote": remote, "extended": extended, "decoded": decoded}
+        self._submit(self._can_frame_now, (direction, arbitration_id, data, t_s), kw)
+
+    def _submit(self, fn: Any, args: tuple, kw: dict) -> None:
+        if self._thread is None:
+            fn(*args, **kw)
+            return
+        with self._cv:
+            self._pending.append((fn, args, kw))
+            self._cv.notify()
+
+    def _write_loop(self) -> None:
+        while True:
+            with self._cv:
+                if not self._pending and not self._stopping:
+                    self._cv.wait(self._flush_interval)
+                jobs, self._pending = self._pending, []
+                stopping = self._stopping
+            for fn, args, kw in jobs:
+                fn(*args, **kw)
+            with self._lock:
+                if not self._closed and time.monotonic() - self._last_flush >= self._flush_interval:
+                    self.flush()
+            if stopping and not jobs:
+                return
+
     def flush(self) -> None:
         self._file.flush()
         self._last_flush = time.monotonic()
 
     def close(self) -> None:
+        if self._thread is not None:
+            with self._cv:
+                self._stopping = True
+                self._cv.notify()
+            self._thread.join(10.0)
+            self._thread = None
         with self._lock:
             if self._closed:
                 return

@@ -575,6 +575,7 @@ class _Bench:
             "timing_invalid_why": why,
             **{k: round(v, 1) for k, v in summary.items() if k != "ticks"},
             "board_state": st.state.name if (st := loop.stats.last_status) else None,
+            "board_faults": [f.name for f in type(st.faults) if f & st.faults] if st else [],
             "armed": self.t_mode is not None,
         }
 

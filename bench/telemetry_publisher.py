@@ -1,10 +1,13 @@
 """Telemetry out of the bench loop without ever slowing it: columnar batches, a sender thread.
 
-The loop calls `add(t, values)` every tick; every `batch_size` samples a `TelemetryBatch` is
-encoded and queued. A daemon thread puts the queued batches on Zenoh (reliable, blocking only
-itself). If the queue is full, because the network or a subscriber is slow, the oldest batch is
-dropped and counted: the loop's timing wins over completeness, and the loss is visible (batch
-`seq` numbers have a gap and `dropped_batches` says how many).
+The loop calls `add(t, values)` every tick; every `batch_size` samples the columns are queued. A
+daemon thread builds each `TelemetryBatch` (checked), encodes it, hands it to the run's record
+and puts it on Zenoh (reliable, blocking only itself): a batch of 50 ticks of 24 channels costs
+a few ms to check and encode, which inside a 1 kHz real-time loop was a burst of overruns.
+
+If the queue is full, because the network or a subscriber is slow, the oldest batch is dropped
+from Zenoh and counted (never from the run's record): the loop's timing wins over completeness,
+and the loss is visible (batch `seq` numbers have a gap and `dropped_batches` says how many).
 """
 
 from __future__ import annotations
@@ -89,30 +92,41 @@ class TelemetryPublisher:
             self.flush()
 
     def flush(self) -> None:
-        """Queue the partial batch now (end of a run)."""
+        """Queue the partial batch now (end of a run). Cheap: the batch is checked, encoded,
+        recorded and published by the sender thread, off the loop."""
         if not self._t:
             return
-        batch = TelemetryBatch(
-            bench_id=self.bench_id,
-            seq=self._seq,
-            clock=self.clock,
-            t=tuple(self._t),
-            channels=self._cols,
-            wall_time=time.time(),
-        )
+        raw = (self._seq, self.clock, self._t, self._cols, time.time(), self.sink)
         self._seq += 1
-        t_last = self._t[-1]
         self._t, self._cols = [], {}
-        data = encode(batch)
-        if self.sink is not None:
-            self.sink(data, t_last)
         with self._cv:
             if len(self._queue) >= self._max:
-                self._queue.popleft()
+                old = self._queue.popleft()
                 self.counters.batches_dropped += 1
-            self._queue.append(data)
+                self._record(old)  # dropped from Zenoh, never from the record
+            self._queue.append(raw)
             self.counters.batches_queued += 1
             self._cv.notify()
+
+    def _encode(self, raw: tuple) -> bytes:
+        seq, clock, t, cols, wall, _ = raw
+        return encode(
+            TelemetryBatch(
+                bench_id=self.bench_id,
+                seq=seq,
+                clock=clock,
+                t=tuple(t),
+                channels=cols,
+                wall_time=wall,
+            )
+        )
+
+    def _record(self, raw: tuple, data: bytes | None = None) -> bytes:
+        data = data if data is not None else self._encode(raw)
+        sink = raw[5]
+        if sink is not None:
+            sink(data, raw[2][-1])
+        return data
 
     def drain(self, timeout_s: float = 5.0) -> bool:
         """Flush and wait until the sender has put every queued batch (True), or timeout."""
@@ -142,9 +156,10 @@ class TelemetryPublisher:
                     self._cv.wait()
                 if not self._queue:
                     return
-                data = self._queue.popleft()
+                raw = self._queue.popleft()
                 self._sending = True
             try:
+                data = self._record(raw)
                 self._publisher.put(data)
                 self.counters.batches_published += 1
                 self.counters.bytes_published += len(data)

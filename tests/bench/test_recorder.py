@@ -86,3 +86,22 @@ def test_a_killed_run_leaves_a_readable_record(tmp_path: Path) -> None:
     frames = got.messages["/serial/gyro"]
     assert len(frames) >= 200, "everything flushed before the kill is there"
     assert [f["hex"][:2] for f in frames[:3]] == ["00", "01", "02"]
+
+
+def test_background_writes_keep_every_frame_in_order_and_flush_as_they_go(tmp_path) -> None:
+    from bench.recorder import Recorder, read_record
+
+    path = tmp_path / "bg.mcap"
+    rec = Recorder(path, "bg", flush_interval_s=0.05, background=True)
+    for i in range(500):
+        rec.serial("bench_to_board", bytes([i % 256]), i * 1e-3)
+        rec.can_frame("board_to_bench", 0x2E, i.to_bytes(4, "little"), i * 1e-3, decoded="X")
+    time.sleep(0.5)
+    partial = read_record(path)  # as a killed run would leave it: no summary yet
+    assert not partial.complete and len(partial.messages["/can"]) == 500
+    rec.close()
+    whole = read_record(path)
+    assert whole.complete
+    ids = [int.from_bytes(bytes.fromhex(m["hex"]), "little") for m in whole.messages["/can"]]
+    assert ids == list(range(500))
+    assert len(whole.messages["/serial/gyro"]) == 500
