@@ -28,10 +28,12 @@ def bench_messages(
     nav: Any | None = None,
     board_torque_hz: float = 1000.0,
     board_status_hz: float = 50.0,
+    torque_dlc: int = 4,
 ) -> list[BusMessage]:
-    """Every periodic frame of the configuration: the drives' (with the board's torques to them),
-    the board's status, and the navigation unit's if there is one."""
-    out = list(drives.bus_messages(board_torque_hz))
+    """Every periodic frame of the configuration: the drives' (with the board's torques to them,
+    4 bytes each as the emulated board sends them), the board's status, and the navigation
+    unit's if there is one."""
+    out = list(drives.bus_messages(board_torque_hz, torque_dlc))
     if board_status_hz > 0:
         out.append(BusMessage("Board_Status", 8, board_status_hz))
     if nav is not None:

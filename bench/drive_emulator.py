@@ -527,13 +527,14 @@ class DriveBank:
 
     # --- bus load -----------------------------------------------------------------------------
 
-    def bus_messages(self, board_torque_hz: float = 1000) -> list[BusMessage]:
-        """Periodic frames of this configuration: drive messages plus the board's torques."""
+    def bus_messages(self, board_torque_hz: float = 1000, torque_dlc: int = 8) -> list[BusMessage]:
+        """Periodic frames of this configuration: drive messages plus the board's torques
+        (`torque_dlc` 4 for a board that sends only the torque's bytes)."""
         rate = _check_rate("board_torque_hz", board_torque_hz)
         out: list[BusMessage] = []
         for node in self.nodes:
             out.extend(node.bus_messages())
-            out.append(BusMessage(_name(node.node, CommandId.SET_INPUT_TORQUE), 8, rate))
+            out.append(BusMessage(_name(node.node, CommandId.SET_INPUT_TORQUE), torque_dlc, rate))
         return out
 
     def bus_load(self, bitrate: float = 1_000_000, board_torque_hz: float = 1000) -> BusLoad:

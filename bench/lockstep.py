@@ -72,6 +72,8 @@ class LockstepLoop:
         after each tick's frames are written (no thread handoff); None: a board that runs by
         itself (a thread, a process, a real board that supports lockstep)."""
         self._idle_pumps = 0
+        self.torque_dlcs: set[int] = set()
+        """Data lengths of the board's Set_Input_Torque frames seen (for its bus budget)."""
         self.board_wait_s, self.idle_wait_s = board_wait_s, idle_wait_s
         self.clock = clock
         self.stats = LockstepStats()
@@ -128,6 +130,7 @@ class LockstepLoop:
             self._send(self.drives.on_message(msg, t))
             if isinstance(msg, SetInputTorque):
                 self.stats.torque_frames += 1
+                self.torque_dlcs.add(frame.dlc)
                 got.add(msg.node)
                 self._torques_this_tick = len(got)
                 if want_torques and len(got) == N_AXES:

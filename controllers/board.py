@@ -87,6 +87,10 @@ class BoardConfig:
     status_every_ticks: int = 20
     stabilizer: StabilizerGains = field(default_factory=StabilizerGains)
     position: PositionGains = field(default_factory=PositionGains)
+    minimal_dlc: bool = True
+    """Send commands with only the bytes their signals use (Set_Input_Torque: 4, not 8): with
+    the nav unit at 100 Hz and the board's status, that takes the bus's worst case from 74 % to
+    about 61 %, under DESIGN.md's 70 %, at a torque every gyro frame."""
     mass_matrix: tuple[tuple[float, ...], ...] | None = None
     """The joints' mass matrix [kg·m²] (OA, OE, IE, IA) the board identified: decouples the
     position loops (see controllers.position); None: per-joint loops."""

@@ -137,8 +137,9 @@ class BoardRunner:
         for data in out.serial:
             self.serial.write(data)
             self.stats.serial_bytes_out += len(data)
+        minimal = self.firmware.config.minimal_dlc
         for msg in out.can:
-            arb, data = encode_any(msg)  # type: ignore[arg-type]
+            arb, data = encode_any(msg, minimal_dlc=minimal)  # type: ignore[arg-type]
             if send_raw(self.bus, arb, data):
                 self.stats.can_out += 1
             else:

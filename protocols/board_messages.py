@@ -889,14 +889,19 @@ def encode(msg: ProjectMessage) -> tuple[int, bytes]:
 
 
 def encode_any(
-    msg: ProjectMessage | EncodableMessage, *, codec: CanSimpleCodec | None = None
+    msg: ProjectMessage | EncodableMessage,
+    *,
+    codec: CanSimpleCodec | None = None,
+    minimal_dlc: bool = False,
 ) -> tuple[int, bytes]:
-    """Encode a project or an ODrive message (RemoteRequest: empty data, send it as RTR)."""
+    """Encode a project or an ODrive message (RemoteRequest: empty data, send it as RTR);
+    `minimal_dlc` trims an ODrive message to the bytes its signals use."""
     if type(msg) in _ENTRY_BY_CLASS:
         return encode(msg)  # type: ignore[arg-type]
     # ODrive messages encode the same in the merged database; the default codec has the struct
     # fast path (3.6 µs a Set_Input_Torque, against 14 µs through the merged one)
-    return (codec if codec is not None else CODEC).encode(msg)  # type: ignore[arg-type]
+    c = codec if codec is not None else CODEC
+    return c.encode(msg, minimal_dlc=minimal_dlc)  # type: ignore[arg-type]
 
 
 # --- databases and bus load -------------------------------------------------------------------

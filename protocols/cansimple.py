@@ -641,6 +641,7 @@ class _Entry:
         "node",
         "packer",
         "requestable",
+        "used",
     )
 
     def __init__(self, message: DbcMessage, binding: _Binding | None, node: int | None) -> None:
@@ -651,7 +652,8 @@ class _Entry:
         senders = set(message.senders)
         self.is_command = BOARD_NODE in senders
         self.requestable = binding is not None and not self.is_command and message.length > 0
-        self.dlcs = frozenset(range(_bytes_used(message), message.length + 1))
+        self.used = _bytes_used(message)
+        self.dlcs = frozenset(range(self.used, message.length + 1))
         if binding is not None and binding.command in _NO_PAYLOAD_ALLOWED:
             self.dlcs = self.dlcs | {0}
         self.packer = _packer(message)
@@ -892,13 +894,17 @@ class CanSimpleCodec:
 
     # --- encode ---
 
-    def encode(self, msg: EncodableMessage) -> tuple[int, bytes]:
+    def encode(self, msg: EncodableMessage, *, minimal_dlc: bool = False) -> tuple[int, bytes]:
         """``(arbitration_id, data)`` of a message; a RemoteRequest gives empty data (send RTR)."""
-        frame = self.encode_frame(msg)
+        frame = self.encode_frame(msg, minimal_dlc=minimal_dlc)
         return frame.arbitration_id, frame.data
 
-    def encode_frame(self, msg: EncodableMessage) -> Frame:
-        """The full frame (RTR flag and DLC included); ValueError naming the bad field."""
+    def encode_frame(self, msg: EncodableMessage, *, minimal_dlc: bool = False) -> Frame:
+        """The full frame (RTR flag and DLC included); ValueError naming the bad field.
+
+        `minimal_dlc`: only the bytes that hold the message's signals (Set_Input_Torque: 4 of
+        the DBC's 8). ODrive reads the signals from the first bytes and does not require the
+        padding; its own guide sends Set_Axis_State as 4 bytes, and our decoder accepts them."""
         if isinstance(msg, RemoteRequest):
             return self._encode_request(msg)
         if isinstance(msg, SignalsMessage):
@@ -925,6 +931,8 @@ class CanSimpleCodec:
                 data = message.encode(signals, scaling=False, padding=False, strict=True)
         except Exception as exc:
             raise ValueError(f"{type(msg).__name__}: cannot encode {message.name}: {exc}") from exc
+        if minimal_dlc:
+            data = data[: entry.used]
         return Frame(message.frame_id, bytes(data), False, False, len(data))
 
     def _entry_for(self, type_name: str, node: Any, command: CommandId) -> _Entry:
@@ -1043,9 +1051,9 @@ CODEC: CanSimpleCodec = CanSimpleCodec()
 """The codec over the packaged DBC alone (loaded once, at import)."""
 
 
-def encode(msg: EncodableMessage) -> tuple[int, bytes]:
+def encode(msg: EncodableMessage, *, minimal_dlc: bool = False) -> tuple[int, bytes]:
     """``(arbitration_id, data)`` with the default codec; see :meth:`CanSimpleCodec.encode`."""
-    return CODEC.encode(msg)
+    return CODEC.encode(msg, minimal_dlc=minimal_dlc)
 
 
 def encode_frame(msg: EncodableMessage) -> Frame:

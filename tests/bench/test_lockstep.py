@@ -43,6 +43,7 @@ def test_lockstep_closes_the_loop_through_the_wire_and_holds_the_los() -> None:
     assert board.firmware.state is BoardState.RUNNING
     assert st.last_status is not None and st.last_status.state is BoardState.RUNNING
     assert st.torque_frames >= 4 * (st.ticks - 150), "four torques per tick once armed"
+    assert loop.torque_dlcs == {4}, "the torque's 4 bytes only: the bus budget counts on it"
     assert pitch_pp < 0.28 / 50 and yaw_pp < 0.36 / 50, (pitch_pp, yaw_pp)
     # the board's configuration commands restart the unit's data-rate phase once, and when
     # they land relative to a tick is up to the board thread: one frame may be skipped there

@@ -59,20 +59,17 @@ def test_silence_stops_the_frames_and_keeps_counting() -> None:
 
 
 def test_bus_budget_of_the_default_configuration() -> None:
-    """Drives at their default rates and the board's torques fit DESIGN.md's 70 %; adding the
-    navigation unit at 100 Hz and the board's status takes the worst case just over it (the
-    bench warns; a real bus still carries it), and a configuration over 100 % is refused with
-    the messages to slow down."""
+    """Drives at their default rates, the board's 4-byte torques at 1 kHz, its status and the
+    navigation unit at 100 Hz fit DESIGN.md's 70 %; the same with 8-byte torques does not (the
+    message says which to slow down), and a configuration over 100 % is refused."""
     drives = DriveBank([PEAK_TORQUE_NM[j] for j in JOINTS])
-    plain = check_load(bench_messages(drives, board_status_hz=0), DESIGN_LIMIT_PERCENT)
-    assert plain.worst_case_percent < DESIGN_LIMIT_PERCENT
-    with_nav = check_load(bench_messages(drives, NavEmulator()))
-    assert DESIGN_LIMIT_PERCENT < with_nav.worst_case_percent < 80
+    load = check_load(bench_messages(drives, NavEmulator()), DESIGN_LIMIT_PERCENT)
+    assert load.worst_case_percent < 60
     with pytest.raises(ValueError, match=r"slow down Set_Input_Torque \(4 x 1000 Hz"):
-        check_load(bench_messages(drives, NavEmulator()), DESIGN_LIMIT_PERCENT)
+        check_load(bench_messages(drives, NavEmulator(), torque_dlc=8), DESIGN_LIMIT_PERCENT)
     fast = DriveBank([PEAK_TORQUE_NM[j] for j in JOINTS], encoder_hz=1000)
     with pytest.raises(ValueError, match=r"exceeds 100 %: slow down .*Get_Encoder_Estimates"):
-        check_load(bench_messages(fast, NavEmulator(1000.0)))
+        check_load(bench_messages(fast, NavEmulator(1000.0), torque_dlc=8))
 
 
 def test_a_board_points_by_the_nav_unit_through_the_wire() -> None:

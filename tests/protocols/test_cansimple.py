@@ -642,3 +642,14 @@ def test_only_integer_ids_decode() -> None:
         assert result.reason is DecodeErrorReason.UNKNOWN_ID, bad
     good = decode(np.int64(0x04E), data)
     assert type(good).__name__ == "SetInputTorque" and good.torque_nm == 0.5
+
+
+def test_minimal_dlc_sends_only_the_bytes_the_signals_use() -> None:
+    from protocols.cansimple import SetAxisState, SetInputTorque, decode, encode
+    from protocols.odrive_enums import AxisState
+
+    arb, data = encode(SetInputTorque(2, 1.25), minimal_dlc=True)
+    assert len(data) == 4 and data == encode(SetInputTorque(2, 1.25))[1][:4]
+    got = decode(arb, data)
+    assert isinstance(got, SetInputTorque) and got.torque_nm == 1.25
+    assert len(encode(SetAxisState(1, AxisState.CLOSED_LOOP_CONTROL), minimal_dlc=True)[1]) == 4
