@@ -14,6 +14,8 @@ from typing import Any
 from bench.errors import CliError
 
 DEFAULT_PLAN = Path(__file__).with_name("plans") / "default.toml"
+COMPARED_KINDS = ("step", "stabilization")
+"""Case kinds the comparison controllers run (what the thesis's Tables 5.3–5.6 cover)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -127,7 +129,14 @@ def run_plan_cli(args: argparse.Namespace) -> int:
     controllers = [plan.controller] + ([] if args.no_compare else list(plan.comparisons))
     out = Path(args.out or Path("reports") / datetime.now().strftime("%Y%m%d-%H%M%S"))
     w0 = time.perf_counter()
-    jobs = [(c, ctl, k) for ctl in controllers for c in cases for k in range(args.repeat)]
+    # the comparison is with the thesis's tables: steps and stabilization only
+    jobs = [
+        (c, ctl, k)
+        for ctl in controllers
+        for c in cases
+        if ctl == plan.controller or c.kind in COMPARED_KINDS
+        for k in range(args.repeat)
+    ]
     if args.jobs < 1:
         raise CliError(f"--jobs must be ≥ 1, got {args.jobs}")
     if args.jobs > 1 and plan.target != "local":

@@ -22,7 +22,7 @@ from typing import Any
 from bench.scenario import AXES, CLOCKS, FAULT_KINDS
 from plant_sim.profiles import DISTURBANCES
 
-CASE_KINDS = ("step", "stabilization", "fault_reaction")
+CASE_KINDS = ("step", "stabilization", "frequency_response", "fault_reaction")
 
 MEASUREMENTS: dict[str, tuple[str, ...]] = {
     "step": (
@@ -41,6 +41,7 @@ MEASUREMENTS: dict[str, tuple[str, ...]] = {
         "rejection_pitch_db",
         "rejection_yaw_db",
     ),
+    "frequency_response": ("bandwidth_hz", "peak_db", "phase_margin_deg", "gain_margin_db"),
     "fault_reaction": ("torques_zero_ms", "drives_idle_ms", "los_max_urad_during"),
 }
 """What each kind of case measures (the names limits may use); units are in the names."""
@@ -152,6 +153,13 @@ def _num(v: Any, key: str, err, lo: float = -math.inf, hi: float = math.inf) -> 
 _CASE_KEYS: dict[str, dict[str, Any]] = {
     "step": {"axis": None, "amplitude_rad": None, "duration_s": 0.5},
     "stabilization": {"profile": None, "duration_s": 7.0, "window_start_s": 2.0, "window_s": 5.0},
+    "frequency_response": {
+        "axis": None,
+        "amplitude_rad": 1e-3,
+        "f0_hz": 0.5,
+        "f1_hz": 40.0,
+        "duration_s": 8.0,
+    },
     "fault_reaction": {"profile": "still", "fault": None, "duration_s": 1.0},
 }
 
@@ -180,6 +188,14 @@ def _case(i: int, raw: Any, lines: _Lines, path: Path) -> Case:
         params["amplitude_rad"] = _num(params["amplitude_rad"], "amplitude_rad", err, -0.7, 0.7)
         if params["amplitude_rad"] == 0:
             raise err("amplitude_rad", "a step needs a non-zero amplitude")
+    if kind == "frequency_response":
+        if params["axis"] not in ("pitch", "yaw"):
+            raise err("axis", f"the LOS axis: pitch or yaw; got {params['axis']!r}")
+        params["amplitude_rad"] = _num(params["amplitude_rad"], "amplitude_rad", err, 1e-6, 0.2)
+        params["f0_hz"] = _num(params["f0_hz"], "f0_hz", err, 0.01, 100)
+        params["f1_hz"] = _num(params["f1_hz"], "f1_hz", err, 0.01, 125)
+        if not params["f1_hz"] > params["f0_hz"]:
+            raise err("f1_hz", "must be above f0_hz")
     if "profile" in params and params["profile"] not in DISTURBANCES:
         raise err(
             "profile",

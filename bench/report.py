@@ -111,7 +111,33 @@ def plot_fault(result: Any, case: Any, t: np.ndarray, cols: dict[str, np.ndarray
     return _svg(fig)
 
 
-PLOTS = {"step": plot_step, "stabilization": plot_stabilization, "fault_reaction": plot_fault}
+def plot_bode(result: Any, case: Any, t: np.ndarray, cols: dict[str, np.ndarray]) -> str:
+    from bench.runner import response_of
+
+    f, resp = response_of(case, t, cols, result.run)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 4.4), sharex=True)
+    a1.semilogx(f, 20 * np.log10(np.abs(resp)), ".-", ms=3)
+    a1.axhline(-3.0, color="red", lw=0.8, ls=":", label="−3 dB")
+    bw = next((m.value for m in result.measurements if m.name == "bandwidth_hz"), math.nan)
+    if math.isfinite(bw):
+        for a in (a1, a2):
+            a.axvline(bw, color="grey", lw=0.8, ls="--")
+    a1.set_ylabel("|T| [dB]")
+    a1.legend(loc="lower left", fontsize=8)
+    a2.semilogx(f, np.degrees(np.unwrap(np.angle(resp))), ".-", ms=3)
+    a2.set_ylabel("phase [deg]")
+    a2.set_xlabel(f"frequency [Hz] (LOS {case.params['axis']} command → LOS, inertial)")
+    for a in (a1, a2):
+        a.grid(alpha=0.3, which="both")
+    return _svg(fig)
+
+
+PLOTS = {
+    "step": plot_step,
+    "stabilization": plot_stabilization,
+    "frequency_response": plot_bode,
+    "fault_reaction": plot_fault,
+}
 
 
 def _fmt(v: float) -> str:

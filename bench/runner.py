@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from bench.metrics import frequency as freq
 from bench.metrics import stabilization as stab
 from bench.metrics import step as stepm
 from bench.plan import Case, Plan
@@ -102,6 +103,7 @@ def scenario_for(case: Case, controller: str, clock: str, variant: str = "none")
         "controller": controller,
         "clock": clock,
         "variant": variant,
+        "wait_for_telemetry_s": 5.0,
     }
     if case.kind == "step":
         return {
@@ -114,6 +116,15 @@ def scenario_for(case: Case, controller: str, clock: str, variant: str = "none")
         }
     if case.kind == "stabilization":
         return {**base, "profile": p["profile"], "mode": "hold", "duration_s": p["duration_s"]}
+    if case.kind == "frequency_response":
+        sweep = {k: p[k] for k in ("axis", "amplitude_rad", "f0_hz", "f1_hz")}
+        return {
+            **base,
+            "profile": "still",
+            "mode": "follow",
+            "duration_s": p["duration_s"],
+            "los_sweep": sweep,
+        }
     fault = dict(p["fault"])
     return {
         **base,
@@ -155,6 +166,15 @@ def measure(
             out[f"los_iae_{axis}_urad_s"] = stab.integral_abs(tw, e) * 1e6
             out[f"rejection_{axis}_db"] = stab.rejection_db(b, e)
         return out
+    if case.kind == "frequency_response":
+        f, resp = response_of(case, t, cols, run)
+        gm, pm = freq.margins(f, resp)
+        return {
+            "bandwidth_hz": freq.bandwidth_hz(f, resp),
+            "peak_db": freq.peak_db(resp),
+            "phase_margin_deg": pm,
+            "gain_margin_db": gm,
+        }
     t_fault = t_mode + float(p["fault"].get("at_s", 0.0))
     after = t >= t_fault
     tq = np.stack([cols[f"torque_applied.{j}"] for j in ("oa", "oe", "ie", "ia")], axis=1)
@@ -178,6 +198,18 @@ def board_failure(case: Case, run: dict[str, Any]) -> str:
     if run.get("late_ticks", 0) and case.kind != "fault_reaction":
         return f"the board missed the lockstep bound on {run['late_ticks']} ticks"
     return ""
+
+
+def response_of(case: Case, t: np.ndarray, cols: dict[str, np.ndarray], run: dict[str, Any]):
+    """(f [Hz], T(f)) of a frequency-response case: LOS command to LOS, inertial frame."""
+    t_mode = float(run.get("t_mode_s", 0.0))
+    axis = case.params["axis"]
+    keep = t >= t_mode
+    fs = 1.0 / float(np.median(np.diff(t)))
+    u, y = cols[f"los.cmd_{axis}"][keep], cols[f"los.err_{axis}"][keep]
+    return freq.closed_loop_response(
+        u, y - np.mean(y), fs, case.params["f0_hz"], case.params["f1_hz"]
+    )
 
 
 def health(run: dict[str, Any], samples: int) -> str:

@@ -74,6 +74,28 @@ class Scenario:
     variant: str = "none"
     faults: tuple[Fault, ...] = ()
     client: str = "anonymous"
+    wait_for_telemetry_s: float = 0.0
+    """Hold the start (up to this long) until a telemetry subscriber has matched: a client that
+    judges the run from its telemetry needs every sample from the first tick."""
+    sweep: Sweep | None = None
+    """A logarithmic sine sweep of the LOS command (mode follow), for frequency responses."""
+
+
+@dataclass(frozen=True)
+class Sweep:
+    axis: str
+    amplitude_rad: float
+    f0_hz: float
+    f1_hz: float
+    rate_hz: float = 250.0
+
+    def command(self, tau: float, length_s: float) -> float:
+        """The LOS command [rad] at τ s into a sweep of `length_s`: f from f0 to f1, log."""
+        if tau < 0:
+            return 0.0
+        k = self.f1_hz / self.f0_hz
+        phase = 2 * math.pi * self.f0_hz * length_s / math.log(k) * (k ** (tau / length_s) - 1)
+        return self.amplitude_rad * math.sin(phase)
 
 
 def _number(key: str, value: Any, lo: float = -math.inf, hi: float = math.inf) -> float:
@@ -124,8 +146,26 @@ _KEYS = frozenset(
         "variant",
         "faults",
         "client",
+        "los_sweep",
+        "wait_for_telemetry_s",
     }
 )
+
+
+def _sweep(raw: Any) -> Sweep:
+    if not isinstance(raw, dict):
+        raise ScenarioError("los_sweep", f"must be an object, got {raw!r}")
+    extra = set(raw) - {"axis", "amplitude_rad", "f0_hz", "f1_hz", "rate_hz"}
+    if extra:
+        raise ScenarioError(f"los_sweep.{sorted(extra)[0]}", "unknown key")
+    axis = _choice("los_sweep.axis", raw.get("axis"), ("pitch", "yaw"))
+    amp = _number("los_sweep.amplitude_rad", raw.get("amplitude_rad", 1e-3), 1e-6, 0.2)
+    rate = _number("los_sweep.rate_hz", raw.get("rate_hz", 250.0), 10.0, 1000.0)
+    f0 = _number("los_sweep.f0_hz", raw.get("f0_hz", 0.5), 0.01, rate / 2)
+    f1 = _number("los_sweep.f1_hz", raw.get("f1_hz", 40.0), 0.01, rate / 2)
+    if not f1 > f0:
+        raise ScenarioError("los_sweep.f1_hz", f"must be above f0_hz ({f0:g}), got {f1:g}")
+    return Sweep(axis, amp, f0, f1, rate)
 
 
 def parse_scenario(
@@ -168,6 +208,12 @@ def parse_scenario(
     client = params.get("client", "anonymous")
     if not isinstance(client, str) or not _NAME_RE.match(client):
         raise ScenarioError("client", f"1–64 letters, digits, . _ -; got {client!r}")
+    sweep = None
+    if "los_sweep" in params:
+        if mode != "follow":
+            raise ScenarioError("los_sweep", "needs mode follow (the board follows a LOS command)")
+        sweep = _sweep(params["los_sweep"])
+    wait = _number("wait_for_telemetry_s", params.get("wait_for_telemetry_s", 0.0), 0.0, 60.0)
     return Scenario(
         name,
         profile,
@@ -181,4 +227,6 @@ def parse_scenario(
         variant,
         faults,
         client,
+        wait,
+        sweep,
     )

@@ -301,6 +301,8 @@ class BenchService:
         t0 = time.perf_counter()
         rec = Recorder(path, c.bench_id)
         pub = self.telemetry
+        if s.wait_for_telemetry_s > 0:
+            pub.wait_for_subscribers(s.wait_for_telemetry_s)
         pub.clock, pub.sink = s.clock, rec.telemetry
         samples0, dropped0 = pub.counters.samples, pub.counters.batches_dropped
         rec.event(self.event("scenario.start", 0.0, f"{s.name} started", **_describe(s, run)), 0.0)
@@ -357,6 +359,8 @@ class _Bench:
         self.pending = sorted(self.s.faults, key=lambda f: f.at_s)
         self.active: list[tuple[float, Fault]] = []
         self.t_mode: float | None = None
+        self.los_cmd = (0.0, 0.0)
+        self._next_cmd_t = 0.0
 
     # faults ---------------------------------------------------------------------------------
 
@@ -432,12 +436,36 @@ class _Bench:
             out["overruns"] = loop.stats.overruns
         return out
 
+    def _sweep(self, t: float) -> None:
+        """The LOS command of a sweep, sent at its rate (Board_Los_Command over CAN)."""
+        from protocols.board_messages import BoardLosCommand
+
+        sw = self.s.sweep
+        if sw is None or self.t_mode is None or t < self._next_cmd_t - 1e-9:
+            return
+        self._next_cmd_t = t + 1.0 / sw.rate_hz
+        c = sw.command(t - self.t_mode, self.s.duration_s)
+        cmd = (c, 0.0) if sw.axis == "pitch" else (0.0, c)
+        self._send(BoardLosCommand(*cmd))
+        self.los_cmd = cmd
+
+    def _send(self, msg: Any) -> None:
+        from drivers.can_link import send_raw
+        from protocols.board_messages import encode_any
+
+        arb, data = encode_any(msg)
+        send_raw(self.loop.bus, arb, data)
+        self._frame("bench_to_board", arb, data, msg)
+
     def _on_tick(self, tk: Any) -> None:
         run, loop = self.run_, self.loop
         run.sim_time = tk.t_s
         if loop.stats.ticks % 100 == 0:
             run.links = self._links()
-        self.pub.add(tk.t_s, tick_sample(tk, loop.drives.torques, loop.drives.states))
+        self._sweep(tk.t_s)
+        sample = tick_sample(tk, loop.drives.torques, loop.drives.states)
+        sample["los.cmd_pitch"], sample["los.cmd_yaw"] = self.los_cmd
+        self.pub.add(tk.t_s, sample)
         if self.t_mode is not None:
             self.los.append((tk.los_pitch_rad, tk.los_yaw_rad))
         self._faults(tk.t_s)
@@ -445,13 +473,11 @@ class _Bench:
             raise AbortedError
 
     def _command_mode(self) -> None:
-        from drivers.can_link import send_raw
         from protocols.board_messages import (
             BoardCommand,
             BoardLosCommand,
             BoardMode,
             GimbalAxis,
-            encode_any,
         )
 
         s = self.s
@@ -465,11 +491,11 @@ class _Bench:
         msgs = [BoardCommand(mode, axis, s.setpoint_rad)]
         if s.mode == "follow":
             msgs.insert(0, BoardLosCommand(*s.los_cmd_rad))
+            self.los_cmd = s.los_cmd_rad
         for msg in msgs:
-            arb, data = encode_any(msg)
-            send_raw(self.loop.bus, arb, data)
-            self._frame("bench_to_board", arb, data, msg)
+            self._send(msg)
         self.t_mode = self.loop.last.t_s
+        self._next_cmd_t = self.t_mode
 
     def _frame(self, direction: str, arb: int, data: bytes, msg: object) -> None:
         self.rec.can_frame(direction, arb, data, self.run_.sim_time, decoded=type(msg).__name__)

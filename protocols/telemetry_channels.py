@@ -121,6 +121,8 @@ for _j in JOINTS:
 
 _define("los.err_pitch", "rad", Frame.INERTIAL, "line-of-sight pitch error of the camera")
 _define("los.err_yaw", "rad", Frame.INERTIAL, "line-of-sight yaw error of the camera")
+_define("los.cmd_pitch", "rad", Frame.INERTIAL, "LOS pitch command sent to the board (FOLLOW)")
+_define("los.cmd_yaw", "rad", Frame.INERTIAL, "LOS yaw command sent to the board (FOLLOW)")
 
 for _angle in ("roll", "pitch", "yaw"):
     _define(f"base.{_angle}", "rad", Frame.INERTIAL, f"base {_angle} angle of the Stewart platform")

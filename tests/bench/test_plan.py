@@ -43,7 +43,7 @@ def test_the_default_plan_has_the_thesis_experiments() -> None:
     plan = load_plan(DEFAULT)
     kinds = [c.kind for c in plan.cases]
     assert kinds.count("step") == 8 and kinds.count("stabilization") == 5
-    assert kinds.count("fault_reaction") >= 4
+    assert kinds.count("fault_reaction") >= 4 and kinds.count("frequency_response") == 2
     steps = {(c.params["axis"], c.params["amplitude_rad"]) for c in plan.cases if c.kind == "step"}
     assert steps == {(a, x) for a in ("oa", "oe", "ie", "ia") for x in (0.3, 0.5)}
 

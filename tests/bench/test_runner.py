@@ -117,3 +117,20 @@ def test_jobs_run_cases_on_bench_processes_in_parallel(tmp_path: Path, capsys) -
     assert [c["case"] for c in res["cases"]] == ["step-oe#1", "step-oe#2"]
     assert all(c["verdict"] == "PASS" for c in res["cases"])
     assert len(list((out / "runs").glob("*/record.mcap"))) == 2
+
+
+def test_a_frequency_response_case_measures_bandwidth_and_margin(tmp_path: Path, capsys) -> None:
+    plan = tmp_path / "fr.toml"
+    plan.write_text(
+        '[plan]\nname = "fr"\n\n[[cases]]\nname = "fr-yaw"\nkind = "frequency_response"\n'
+        'axis = "yaw"\namplitude_rad = 0.01\nf0_hz = 0.5\nf1_hz = 25.0\nduration_s = 6.0\n'
+        'limits = { bandwidth_hz = ">= 5", phase_margin_deg = ">= 30" }\n'
+    )
+    out = tmp_path / "out"
+    assert main(["run", str(plan), "--out", str(out)]) == 0, capsys.readouterr().out
+    res = json.loads((out / "results.json").read_text())
+    m = {x["name"]: x["value"] for x in res["cases"][0]["measurements"]}
+    assert 8 < m["bandwidth_hz"] < 20 and 45 < m["phase_margin_deg"] < 90
+    assert "LOS yaw command" in (out / "report.html").read_text(), "its Bode plot"
+    # a board too slow for the limit fails on it
+    assert main(["run", str(plan), "--out", str(tmp_path / "o2"), "--fault", "late"]) == 1
