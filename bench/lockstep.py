@@ -64,6 +64,10 @@ class LockstepLoop:
     ) -> None:
         self.plant, self.fog, self.drives, self.bus = plant, fog, drives, bus
         self.nav = nav
+        self.drop_commands = False
+        """The `can.drop_commands` fault: the board's torque commands are lost on the bus (the
+        bench still sees them; the drives do not), so the drives' watchdogs run out."""
+        self.commands_dropped = 0
         self.frame_tap: Callable[[str, int, bytes, object], None] | None = None
         """Called with (direction, id, data, decoded message) for every CAN frame this loop
         sends or receives, in the loop's thread (the run's record)."""
@@ -127,7 +131,10 @@ class LockstepLoop:
                 self.frame_tap("board_to_bench", frame.arbitration_id, bytes(frame.data), msg)
             if isinstance(msg, BoardStatus):
                 self.stats.last_status = msg
-            self._send(self.drives.on_message(msg, t))
+            if self.drop_commands and isinstance(msg, SetInputTorque):
+                self.commands_dropped += 1
+            else:
+                self._send(self.drives.on_message(msg, t))
             if isinstance(msg, SetInputTorque):
                 self.stats.torque_frames += 1
                 self.torque_dlcs.add(frame.dlc)

@@ -99,6 +99,10 @@ class RealtimeLoop:
     ) -> None:
         self.plant, self.fog, self.drives, self.bus, self.clock = plant, fog, drives, bus, clock
         self.nav = nav
+        self.drop_commands = False
+        """The `can.drop_commands` fault: the board's torque commands are lost on the bus (the
+        bench still sees them; the drives do not), so the drives' watchdogs run out."""
+        self.commands_dropped = 0
         self.frame_tap: Callable[[str, int, bytes, object], None] | None = None
         """Called with (direction, id, data, decoded message) for every CAN frame this loop
         sends or receives, in the loop's thread (the run's record)."""
@@ -140,7 +144,10 @@ class RealtimeLoop:
                     self._frame_sent_at = None
             elif isinstance(msg, BoardStatus):
                 self.stats.last_status = msg
-            self._send(self.drives.on_message(msg, t_sim))
+            if self.drop_commands and isinstance(msg, SetInputTorque):
+                self.commands_dropped += 1
+            else:
+                self._send(self.drives.on_message(msg, t_sim))
 
     def run(
         self, seconds: float, on_tick: Callable[[PlantTick], None] | None = None

@@ -163,9 +163,9 @@ def _measure(results: list[Any], case: str, controller: str, name: str) -> float
 
 
 def thesis_comparison(plan: Any, results: list[Any]) -> str:
-    """Our controllers next to the thesis's Tables 5.3–5.5, case by case."""
+    """Our controllers next to the thesis's Tables 5.3–5.6, case by case."""
     ours = [plan.controller, *plan.comparisons]
-    out = ["<h2>Against the thesis (Tables 5.3–5.5)</h2>"]
+    out = ["<h2>Against the thesis (Tables 5.3–5.6)</h2>"]
     steps = [c for c in plan.cases if c.kind == "step"]
     if steps:
         out.append("<h3>Steps: settling time to 5 % [s] / overshoot [%]</h3><table>")
@@ -196,6 +196,23 @@ def thesis_comparison(plan: Any, results: list[Any]) -> str:
             cells += [
                 f"{row[k][0] * 1e6:g} / {row[k][1] * 1e6:g}" if k in row else "—"
                 for k in thesis.CONTROLLERS
+            ]
+            out.append(_row(cells))
+        out.append("</table>")
+        out.append(
+            "<h3>Stabilization: integral of |LOS error| over the window, pitch / yaw "
+            "[mrad·s] (Table 5.6; the thesis gives it in mrad)</h3><table>"
+        )
+        out.append(_row(["case", *ours, *(f"thesis {c}" for c in thesis.CONTROLLERS)], True))
+        for c in stabs:
+            cells = [f"{c.name} ({c.params['profile']})"]
+            for ctl in ours:
+                p = _measure(results, c.name, ctl, "los_iae_pitch_urad_s") / 1e3
+                y = _measure(results, c.name, ctl, "los_iae_yaw_urad_s") / 1e3
+                cells.append(f"{_fmt(p)} / {_fmt(y)}")
+            iae = thesis.STABILIZATION_IAE_MRAD.get(c.params["profile"], {})
+            cells += [
+                f"{iae[k][0]:g} / {iae[k][1]:g}" if k in iae else "—" for k in thesis.CONTROLLERS
             ]
             out.append(_row(cells))
         out.append("</table>")

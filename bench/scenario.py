@@ -31,6 +31,7 @@ FAULT_KINDS: dict[str, tuple[str, ...]] = {
     "drive.drop_heartbeat": ("axis",),
     "drive.silence": (),
     "nav.silence": (),
+    "can.drop_commands": (),
 }
 """Fault kinds and their required parameters. Instant kinds (drop, corrupt, garbage, error)
 happen at `at_s`; the others hold from `at_s` for `duration_s` (to the end of the run if 0)."""

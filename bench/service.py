@@ -393,6 +393,8 @@ class _Bench:
             drives.silence(on)
         elif k == "nav.silence" and nav is not None:
             nav.silence(on)
+        elif k == "can.drop_commands":
+            self.loop.drop_commands = on
         kind = "fault.start" if on else "fault.end"
         data = {"fault": k, **{a: (AXES[v] if a == "axis" else v) for a, v in p.items()}}
         self.rec.event(
@@ -434,6 +436,8 @@ class _Bench:
             out["late_ticks"] = loop.stats.late_ticks
         if hasattr(loop.stats, "overruns"):
             out["overruns"] = loop.stats.overruns
+        out["board_commands_dropped"] = loop.commands_dropped
+        out["drive_watchdog_trips"] = sum(n.counters.watchdog_trips for n in loop.drives.nodes)
         return out
 
     def _sweep(self, t: float) -> None:
@@ -540,6 +544,7 @@ class _Bench:
             stats = {}
         out.update(stats)
         out.update(self._measurements())
+        out["links"] = self._links()
         return out
 
     def _warm_up(self, running) -> bool:

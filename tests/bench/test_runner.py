@@ -134,3 +134,21 @@ def test_a_frequency_response_case_measures_bandwidth_and_margin(tmp_path: Path,
     assert "LOS yaw command" in (out / "report.html").read_text(), "its Bode plot"
     # a board too slow for the limit fails on it
     assert main(["run", str(plan), "--out", str(tmp_path / "o2"), "--fault", "late"]) == 1
+
+
+def test_the_comparison_puts_the_thesis_tables_next_to_ours(tmp_path: Path, capsys) -> None:
+    plan = tmp_path / "cmp.toml"
+    plan.write_text(
+        PLAN.replace(
+            '[plan]\nname = "small"\n', '[plan]\nname = "cmp"\n\n[board]\ncompare_with = ["smc"]\n'
+        )
+    )
+    out = tmp_path / "out"
+    main(["run", str(plan), "--out", str(out), "--select", "step-*", "--select", "hold-*"])
+    printed = capsys.readouterr().out
+    assert "comparison (same cases, other controllers)" in printed and "smc" in printed
+    html = (out / "report.html").read_text()
+    for table in ("Tables 5.3–5.6", "Table 5.6", "thesis auto PID"):
+        assert table in html
+    assert "0.038 / 0" in html, "the thesis's auto-PID OE step (Table 5.3)"
+    assert "7000 / 300" in html, "the thesis's auto-PID disturbance-1 p-p (Table 5.5), µrad"
