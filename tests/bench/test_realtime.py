@@ -64,7 +64,9 @@ def test_real_time_closes_the_loop_with_a_board_process_and_holds_the_los() -> N
             board.bus,
         )
         st = loop.run(10.0, on_tick=keep)
-    ok, why = st.valid(TimingBudget(jitter_p99_s=200e-6, max_overruns=3))
+    # a handful of overruns in 10,000 ticks on a shared 2-core machine still closes the loop;
+    # beyond that the run proves nothing about the board
+    ok, why = st.valid(TimingBudget(jitter_p99_s=200e-6, max_overruns=25))
     if not ok:
         pytest.skip(f"run invalid on this loaded machine: {why}")
     los_pp, base_pp = np.ptp(np.array(los), axis=0), np.ptp(np.array(base), axis=0)
