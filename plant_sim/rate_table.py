@@ -1,0 +1,169 @@
+"""An emulated single-axis rate table driving the FOG model, for rate-table mode with no hardware.
+
+Labs calibrate a gyro on a rate table: plateaus of constant rate (IEEE Std 952 scale-factor and
+bias tests), sines and chirps (dynamics; the thesis used a 1 Hz → 1 kHz chirp over 50 s). Here
+the table's angular rate about its axis [rad/s] is a profile with an analytic angle, so that the
+FOG gets the exact mean rate over each output interval, as a real gyro integrates it. The table
+axis is one of the sensor's x, y, z; other axes see only `earth_rate_rad_s` (sensor frame).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from plant_sim.fog import FogModel
+
+AXES = "xyz"
+
+
+class RateProfile(ABC):
+    """The table's angle [rad] and rate [rad/s] about its axis, as functions of time [s]."""
+
+    duration_s: float
+
+    @abstractmethod
+    def angle(self, t: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def rate(self, t: np.ndarray) -> np.ndarray: ...
+
+    def mean_rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """Mean rate over each [t0, t1] [rad/s]: the angle travelled over the interval."""
+        return (self.angle(t1) - self.angle(t0)) / (t1 - t0)
+
+
+@dataclass(frozen=True)
+class Plateaus(RateProfile):
+    """Constant rates held for `dwell_s` each, joined by ramps of `ramp_s` (the table's
+    acceleration is finite); starts and ends at the first and last level."""
+
+    levels_rad_s: Sequence[float]
+    dwell_s: float = 10.0
+    ramp_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        if len(self.levels_rad_s) < 1:
+            raise ValueError("Plateaus needs at least one level")
+        if not self.dwell_s > 0 or self.ramp_s < 0:
+            raise ValueError("dwell_s must be > 0 and ramp_s ≥ 0")
+        object.__setattr__(self, "levels_rad_s", tuple(float(x) for x in self.levels_rad_s))
+
+    @property
+    def duration_s(self) -> float:  # type: ignore[override]
+        n = len(self.levels_rad_s)
+        return n * self.dwell_s + (n - 1) * self.ramp_s
+
+    def _period(self) -> float:
+        return self.dwell_s + self.ramp_s
+
+    def rate(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, float)
+        lv = np.array(self.levels_rad_s)
+        k = np.clip(np.floor(t / self._period()).astype(int), 0, len(lv) - 1)
+        into = t - k * self._period()
+        nxt = lv[np.minimum(k + 1, len(lv) - 1)]
+        ramping = (into > self.dwell_s) & (k < len(lv) - 1) & (self.ramp_s > 0)
+        frac = np.where(ramping, (into - self.dwell_s) / max(self.ramp_s, 1e-12), 0.0)
+        return lv[k] + (nxt - lv[k]) * frac
+
+    def angle(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, float)
+        lv = np.array(self.levels_rad_s)
+        per = self._period()
+        # angle at the start of each period: dwell at level k, then the ramp to k + 1
+        seg = lv[:-1] * self.dwell_s + 0.5 * (lv[:-1] + lv[1:]) * self.ramp_s
+        start = np.concatenate([[0.0], np.cumsum(seg)])
+        k = np.clip(np.floor(t / per).astype(int), 0, len(lv) - 1)
+        into = t - k * per
+        nxt = lv[np.minimum(k + 1, len(lv) - 1)]
+        dwell = np.minimum(into, self.dwell_s)
+        r = np.clip(into - self.dwell_s, 0.0, self.ramp_s)
+        r = np.where(k < len(lv) - 1, r, 0.0)
+        extra = np.where(k == len(lv) - 1, np.maximum(into - self.dwell_s, 0.0), 0.0)
+        slope = (nxt - lv[k]) / max(self.ramp_s, 1e-12)
+        return start[k] + lv[k] * (dwell + extra) + lv[k] * r + 0.5 * slope * r * r
+
+    def plateau_windows(self, margin_s: float = 0.5) -> list[tuple[float, float, float]]:
+        """(start, end, rate) of each constant-rate stretch, `margin_s` in from its ends."""
+        per = self._period()
+        return [
+            (k * per + margin_s, k * per + self.dwell_s - margin_s, lv)
+            for k, lv in enumerate(self.levels_rad_s)
+        ]
+
+
+@dataclass(frozen=True)
+class SineRate(RateProfile):
+    """rate = A·sin(2πft) [rad/s] for `duration_s`."""
+
+    amplitude_rad_s: float
+    frequency_hz: float
+    duration_s: float = 10.0
+
+    def rate(self, t: np.ndarray) -> np.ndarray:
+        w = 2 * math.pi * self.frequency_hz
+        return self.amplitude_rad_s * np.sin(w * np.asarray(t, float))
+
+    def angle(self, t: np.ndarray) -> np.ndarray:
+        w = 2 * math.pi * self.frequency_hz
+        return self.amplitude_rad_s * (1.0 - np.cos(w * np.asarray(t, float))) / w
+
+
+@dataclass(frozen=True)
+class ChirpRate(RateProfile):
+    """A logarithmic chirp of the rate, f0 → f1 over `duration_s` (the thesis: 1 Hz → 1 kHz in
+    50 s). Its angle is the numerical integral of the rate on a fine grid (exact to the grid)."""
+
+    amplitude_rad_s: float
+    f0_hz: float
+    f1_hz: float
+    duration_s: float = 50.0
+    grid_hz: float = 100_000.0
+
+    def _phase(self, t: np.ndarray) -> np.ndarray:
+        k = self.f1_hz / self.f0_hz
+        length = self.duration_s
+        tau = np.asarray(t, float) / length
+        return 2 * math.pi * self.f0_hz * length / math.log(k) * (k**tau - 1)
+
+    def rate(self, t: np.ndarray) -> np.ndarray:
+        return self.amplitude_rad_s * np.sin(self._phase(t))
+
+    def angle(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, float)
+        grid = np.linspace(0.0, self.duration_s, round(self.duration_s * self.grid_hz) + 1)
+        r = self.rate(grid)
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(grid))])
+        return np.interp(t, grid, cum)
+
+
+class RateTable:
+    """A FOG on a rate table: `run()` gives the table's rate and the FOG's output, per sample."""
+
+    def __init__(
+        self,
+        profile: RateProfile,
+        fog: FogModel,
+        axis: str = "z",
+        earth_rate_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> None:
+        if axis not in AXES:
+            raise ValueError(f"axis must be one of x, y, z; got {axis!r}")
+        self.profile, self.fog, self.axis = profile, fog, AXES.index(axis)
+        self.earth = np.asarray(earth_rate_rad_s, float)
+
+    def run(self, seconds: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t [s] at the end of each output interval, table rate [rad/s] at t, FOG output (N, 3)
+        [rad/s], sensor frame) over `seconds` (the profile's duration by default)."""
+        dt = 1.0 / self.fog.rate_hz
+        n = round((seconds if seconds is not None else self.profile.duration_s) / dt)
+        t1 = np.arange(1, n + 1) * dt
+        mean = self.profile.mean_rate(t1 - dt, t1)
+        true = np.tile(self.earth, (n, 1))
+        true[:, self.axis] += mean
+        return t1, self.profile.rate(t1), self.fog.sample_block(true)
