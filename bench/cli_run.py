@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
-import math
 import threading
 import time
 from datetime import datetime
@@ -86,11 +85,9 @@ def _override(plan: Any, sets: list[str]) -> Any:
 
 
 def _fmt(v: float) -> str:
-    if isinstance(v, float) and math.isinf(v):
-        return "never"
-    if isinstance(v, float) and math.isnan(v):
-        return "nan"
-    return f"{v:.4g}"
+    from bench.runner import format_value
+
+    return format_value(v)
 
 
 def run_plan_cli(args: argparse.Namespace) -> int:

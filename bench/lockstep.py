@@ -15,12 +15,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from bench.board_wires import BoardWires
 from bench.drive_emulator import DriveBank
 from bench.fog_emulator import FogEmulator
 from bench.nav_emulator import NavEmulator
-from drivers.can_link import send_raw
 from plant_sim.plant import Plant, PlantTick
-from protocols.board_messages import BoardStatus, decode_any_frame, encode_any
+from protocols.board_messages import BoardStatus
 from protocols.cansimple import SetInputTorque
 from protocols.odrive_enums import AxisState
 
@@ -48,7 +48,7 @@ class LockstepStats:
         return self.simulated_s / self.wall_s if self.wall_s else 0.0
 
 
-class LockstepLoop:
+class LockstepLoop(BoardWires):
     """Plant, FOG emulator and drive emulators on one side of the wires; the board on the other."""
 
     def __init__(
@@ -63,14 +63,7 @@ class LockstepLoop:
         nav: NavEmulator | None = None,
     ) -> None:
         self.plant, self.fog, self.drives, self.bus = plant, fog, drives, bus
-        self.nav = nav
-        self.drop_commands = False
-        """The `can.drop_commands` fault: the board's torque commands are lost on the bus (the
-        bench still sees them; the drives do not), so the drives' watchdogs run out."""
-        self.commands_dropped = 0
-        self.frame_tap: Callable[[str, int, bytes, object], None] | None = None
-        """Called with (direction, id, data, decoded message) for every CAN frame this loop
-        sends or receives, in the loop's thread (the run's record)."""
+        self._init_wires(nav)
         self.board_pump: Callable[[float], None] | None = None
         """Set to the in-process board's `BoardRunner.pump` to run it on this thread, right
         after each tick's frames are written (no thread handoff); None: a board that runs by
@@ -85,15 +78,6 @@ class LockstepLoop:
         self._board_controls = False
         """The board sent a torque per drive on the last tick: expect it on this one too."""
         self._torques_this_tick = 0
-
-    def _send(self, messages: list) -> None:
-        tap = self.frame_tap
-        for msg in messages:
-            arb, data = encode_any(msg)
-            send_raw(self.bus, arb, data)
-            self.stats.frames_to_board += 1
-            if tap is not None:
-                tap("bench_to_board", arb, data, msg)
 
     def _pumped_idle(self) -> bool:
         """Not waiting for torques: two empty pumps mean the board has nothing more to say."""
@@ -125,18 +109,8 @@ class LockstepLoop:
                 frame = self.bus.recv(timeout=max(0.0, remaining))  # type: ignore[attr-defined]
             if frame is None:
                 return not want_torques
-            self.stats.frames_from_board += 1
-            msg = decode_any_frame(frame)
-            if self.frame_tap is not None:
-                self.frame_tap("board_to_bench", frame.arbitration_id, bytes(frame.data), msg)
-            if isinstance(msg, BoardStatus):
-                self.stats.last_status = msg
-            if self.drop_commands and isinstance(msg, SetInputTorque):
-                self.commands_dropped += 1
-            else:
-                self._send(self.drives.on_message(msg, t))
+            msg = self._take(frame, t)
             if isinstance(msg, SetInputTorque):
-                self.stats.torque_frames += 1
                 self.torque_dlcs.add(frame.dlc)
                 got.add(msg.node)
                 self._torques_this_tick = len(got)

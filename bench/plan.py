@@ -251,34 +251,22 @@ def load_plan(path: str | Path) -> Plan:
             "bench.target",
             f'"local" (start a bench here) or "zenoh" (connect); got {target!r}',
         )
-    clock = board.get("clock", "lockstep")
-    if clock not in CLOCKS:
-        raise PlanError(
-            path,
-            lines.of("clock", table="board"),
-            "board.clock",
-            f"must be one of {', '.join(CLOCKS)}; got {clock!r}",
-        )
-    from bench.dut import CONTROLLERS
+    from bench.dut import CONTROLLERS, VARIANTS
 
-    controller = board.get("controller", "stabilizer")
-    if controller not in CONTROLLERS:
-        raise PlanError(
-            path,
-            lines.of("controller", table="board"),
-            "board.controller",
-            f"must be one of {', '.join(CONTROLLERS)}; got {controller!r}",
-        )
-    from bench.dut import VARIANTS
+    def board_choice(key: str, default: str, choices: tuple[str, ...]) -> str:
+        value = board.get(key, default)
+        if value not in choices:
+            raise PlanError(
+                path,
+                lines.of(key, table="board"),
+                f"board.{key}",
+                f"must be one of {', '.join(choices)}; got {value!r}",
+            )
+        return value
 
-    variant = board.get("variant", "none")
-    if variant not in VARIANTS:
-        raise PlanError(
-            path,
-            lines.of("variant", table="board"),
-            "board.variant",
-            f"must be one of {', '.join(VARIANTS)}; got {variant!r}",
-        )
+    clock = board_choice("clock", "lockstep", CLOCKS)
+    controller = board_choice("controller", "stabilizer", CONTROLLERS)
+    variant = board_choice("variant", "none", VARIANTS)
     comparisons = tuple(board.get("compare_with", ()))
     for c in comparisons:
         if c not in CONTROLLERS:

@@ -18,12 +18,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from bench.board_wires import BoardWires
 from bench.drive_emulator import DriveBank
 from bench.fog_emulator import FogEmulator
 from bench.nav_emulator import NavEmulator
-from drivers.can_link import send_raw
 from plant_sim.plant import Plant, PlantTick
-from protocols.board_messages import BoardStatus, decode_any_frame, encode_any, project_codec
+from protocols.board_messages import BoardStatus, project_codec
 from protocols.cansimple import SetInputTorque
 
 SPIN_S = 0.0003
@@ -85,7 +85,7 @@ class RealtimeStats:
         return True, ""
 
 
-class RealtimeLoop:
+class RealtimeLoop(BoardWires):
     """Plant, FOG and drive emulators ticking on the wall clock against any board."""
 
     def __init__(
@@ -98,28 +98,12 @@ class RealtimeLoop:
         nav: NavEmulator | None = None,
     ) -> None:
         self.plant, self.fog, self.drives, self.bus, self.clock = plant, fog, drives, bus, clock
-        self.nav = nav
-        self.drop_commands = False
-        """The `can.drop_commands` fault: the board's torque commands are lost on the bus (the
-        bench still sees them; the drives do not), so the drives' watchdogs run out."""
-        self.commands_dropped = 0
-        self.frame_tap: Callable[[str, int, bytes, object], None] | None = None
-        """Called with (direction, id, data, decoded message) for every CAN frame this loop
-        sends or receives, in the loop's thread (the run's record)."""
+        self._init_wires(nav)
         self.dt = 1.0 / plant.config.tick_rate_hz
         self.stats = RealtimeStats()
         self.last: PlantTick = plant.step([0.0] * len(drives))
         project_codec()  # built on first use (tens of ms): not inside the first deadline
         self._frame_sent_at: float | None = None
-
-    def _send(self, messages: list) -> None:
-        tap = self.frame_tap
-        for msg in messages:
-            arb, data = encode_any(msg)
-            send_raw(self.bus, arb, data)
-            self.stats.frames_to_board += 1
-            if tap is not None:
-                tap("bench_to_board", arb, data, msg)
 
     def _drain(self, t_sim: float, wait_s: float = 0.0) -> None:
         """Take every frame the board has sent; with `wait_s`, keep waiting that long for more,
@@ -133,21 +117,10 @@ class RealtimeLoop:
                     return
                 continue
             now = self.clock()
-            self.stats.frames_from_board += 1
-            msg = decode_any_frame(frame)
-            if self.frame_tap is not None:
-                self.frame_tap("board_to_bench", frame.arbitration_id, bytes(frame.data), msg)
-            if isinstance(msg, SetInputTorque):
-                self.stats.torque_frames += 1
-                if self._frame_sent_at is not None:
-                    self.stats.latency_s.append(now - self._frame_sent_at)
-                    self._frame_sent_at = None
-            elif isinstance(msg, BoardStatus):
-                self.stats.last_status = msg
-            if self.drop_commands and isinstance(msg, SetInputTorque):
-                self.commands_dropped += 1
-            else:
-                self._send(self.drives.on_message(msg, t_sim))
+            msg = self._take(frame, t_sim)
+            if isinstance(msg, SetInputTorque) and self._frame_sent_at is not None:
+                self.stats.latency_s.append(now - self._frame_sent_at)
+                self._frame_sent_at = None
 
     def run(
         self, seconds: float, on_tick: Callable[[PlantTick], None] | None = None

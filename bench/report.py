@@ -141,11 +141,9 @@ PLOTS = {
 
 
 def _fmt(v: float) -> str:
-    if isinstance(v, float) and math.isinf(v):
-        return "never"
-    if isinstance(v, float) and math.isnan(v):
-        return "—"
-    return f"{v:.4g}"
+    from bench.runner import format_value
+
+    return format_value(v, missing="—")
 
 
 def _row(cells: list[str], head: bool = False) -> str:

@@ -25,6 +25,18 @@ from bench.metrics import step as stepm
 from bench.plan import Case, Plan
 
 PASS, FAIL, INVALID = "PASS", "FAIL", "INVALID"
+
+
+def format_value(v: float, missing: str = "nan") -> str:
+    """A measurement for a table: 4 significant digits, "never" for an event that did not
+    happen (inf), `missing` for one that could not be measured (nan)."""
+    if isinstance(v, float) and math.isinf(v):
+        return "never"
+    if isinstance(v, float) and math.isnan(v):
+        return missing
+    return f"{v:.4g}"
+
+
 _PLOTTED = {"joint", "los", "torque_applied", "drive", "base"}
 
 

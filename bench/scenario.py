@@ -113,7 +113,8 @@ def _choice(key: str, value: Any, choices: tuple[str, ...] | list[str]) -> str:
     return str(value)
 
 
-def _fault(key: str, raw: Any, duration_s: float) -> Fault:
+def parse_fault(key: str, raw: Any, duration_s: float) -> Fault:
+    """One fault of a scenario (or injected now: `duration_s` = inf); ScenarioError on error."""
     if not isinstance(raw, dict):
         raise ScenarioError(key, f"must be an object with kind and at_s, got {raw!r}")
     kind = _choice(f"{key}.kind", raw.get("kind"), list(FAULT_KINDS))
@@ -202,7 +203,7 @@ def parse_scenario(
     raw_faults = params.get("faults", [])
     if not isinstance(raw_faults, list):
         raise ScenarioError("faults", f"must be a list of faults, got {raw_faults!r}")
-    faults = tuple(_fault(f"faults[{i}]", f, duration) for i, f in enumerate(raw_faults))
+    faults = tuple(parse_fault(f"faults[{i}]", f, duration) for i, f in enumerate(raw_faults))
     name = params.get("name", f"{mode}-{profile}")
     if not isinstance(name, str) or not _NAME_RE.match(name):
         raise ScenarioError("name", f"1–64 letters, digits, . _ -; got {name!r}")

@@ -36,7 +36,7 @@ import numpy as np
 import zenoh
 
 from bench.bus_budget import bench_messages, check_load
-from bench.scenario import AXES, Fault, Scenario, ScenarioError, parse_scenario
+from bench.scenario import AXES, Fault, Scenario, ScenarioError, parse_fault, parse_scenario
 from bench.telemetry_publisher import TelemetryPublisher
 from bench.telemetry_sample import tick_sample
 from protocols.keyspace import CONTROL_VERBS, KeySpace
@@ -223,9 +223,7 @@ class BenchService:
         raw = {k: v for k, v in req.params.items() if k != "run_id"}
         raw.setdefault("at_s", 0.0)
         try:
-            from bench.scenario import _fault
-
-            fault = _fault("fault", raw, math.inf)
+            fault = parse_fault("fault", raw, math.inf)
         except ScenarioError as exc:
             return self._reply(req, False, f"no fault injected: {exc}")
         run.faults_now.put(fault)
