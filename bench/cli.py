@@ -6,7 +6,16 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from bench import cli_can, cli_gyro, cli_plant, cli_run, cli_selfcheck, cli_service, dut
+from bench import (
+    cli_can,
+    cli_gyro,
+    cli_plant,
+    cli_ratetable,
+    cli_run,
+    cli_selfcheck,
+    cli_service,
+    dut,
+)
 from bench.errors import CliError
 
 
@@ -21,6 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_plant.register(sub)
     dut.register(sub)
     cli_service.register(sub)
+    cli_ratetable.register(sub)
     cli_run.register(sub)
     cli_selfcheck.register(sub)
     return parser

@@ -72,6 +72,80 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="exit 1 if anything was wrong in the stream (CRC, gaps, garbage, tail)",
     )
     p.set_defaults(func=run_decode)
+    _register_emulate(gsub)
+
+
+DEFAULT_PROFILE = "bench/profiles/demo.toml"
+
+
+def _register_emulate(gsub: argparse._SubParsersAction) -> None:
+    p = gsub.add_parser(
+        "emulate",
+        help="a FOG model on an emulated rate table, streaming Format A on a serial line",
+        description=(
+            "Play a KVH gyro sitting on a rate table: the table turns by a profile file, the "
+            "FOG model samples it, and frames go out on the serial line in real time at the "
+            "data rate. The unit answers its ASCII commands (=CONFIG, =DR, =ROTFMT...). "
+            "For rate-table mode with no hardware (`bench ratetable --emulate` starts this)."
+        ),
+    )
+    p.add_argument("--serial", required=True, metavar="PORT", help="the line (device or pty)")
+    p.add_argument("--profile", default=DEFAULT_PROFILE, metavar="FILE", help="table profile")
+    p.add_argument("--axis", choices=list("xyz"), default=None, help="gyro axis on the table")
+    p.add_argument("--data-rate", type=int, default=1000, metavar="HZ", help="frames/s")
+    p.add_argument("--fog-config", metavar="FILE", default=None, help="FOG model (JSON)")
+    p.add_argument(
+        "--faults",
+        default="",
+        metavar="SPEC",
+        help="line faults: corrupt=N,drop=N,garbage=N[:BYTES],cut=N[:BYTES] (every N-th frame)",
+    )
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S s")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=run_emulate)
+
+
+def run_emulate(args: argparse.Namespace) -> int:
+    import signal
+    import threading
+
+    from bench.fog_config import FogConfigError, load_fog_config
+    from bench.table_emulator import EmulatedRateTable, StreamFaults
+    from bench.table_profile import ProfileError, load_profile
+    from drivers.serial_link import LinkError, open_serial
+
+    try:
+        table = load_profile(args.profile)
+        fog = load_fog_config(args.fog_config) if args.fog_config else None
+        faults = StreamFaults.parse(args.faults)
+    except (ProfileError, FogConfigError, ValueError) as exc:
+        raise CliError(str(exc)) from None
+    try:
+        link = open_serial(args.serial, timeout=0.0, write_timeout=0.0)
+    except LinkError as exc:
+        raise CliError(str(exc)) from None
+    try:
+        emu = EmulatedRateTable(
+            link,
+            table.profile,
+            args.axis or table.axis,
+            fog,
+            data_rate_hz=args.data_rate,
+            faults=faults,
+            seed=args.seed,
+        )
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        frames = emu.run(args.duration, should_stop=stop.is_set)
+    except KeyboardInterrupt:
+        frames = emu.frames
+    finally:
+        link.close()
+    print(json.dumps({"frames": frames, **emu.emulator.counters.as_dict()}), file=sys.stderr)
+    return 0
 
 
 def _finite(values: tuple[float, ...]) -> list[float | None]:

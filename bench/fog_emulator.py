@@ -284,6 +284,13 @@ class FogEmulator:
                 written += self._produce(sample)
             return written
 
+    def retick(self, tick_rate_hz: float) -> None:
+        """Change the rate at which the clock calls `emit` (Hz, whole): a clock that ticks once
+        per frame follows the data rate after a ``=DR`` command this way."""
+        with self._lock:
+            self.tick_rate_hz = _whole_positive("tick_rate_hz", tick_rate_hz)
+            self._restart_phase()
+
     def _restart_phase(self) -> None:
         # The first tick after a (re)start sends a frame.
         self._phase = max(0, self.tick_rate_hz - self._rate_hz)

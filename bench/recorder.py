@@ -31,7 +31,9 @@ SERIAL_SCHEMA: dict[str, Any] = {
     "title": "losbench.serial",
     "type": "object",
     "properties": {
-        "direction": {"enum": ["bench_to_board", "board_to_bench"]},
+        "direction": {
+            "enum": ["bench_to_board", "board_to_bench", "gyro_to_bench", "bench_to_gyro"]
+        },
         "hex": {"type": "string", "description": "the bytes, as lowercase hex"},
         "length": {"type": "integer"},
     },

@@ -30,7 +30,7 @@ class Frame(StrEnum):
     NONE = "none"
 
 
-UNITS: frozenset[str] = frozenset({"rad", "rad/s", "N·m", "m/s²", "s", "°C", "A", "1"})
+UNITS: frozenset[str] = frozenset({"rad", "rad/s", "N·m", "m/s²", "s", "°C", "A", "Hz", "1"})
 """Unit strings a channel may declare (SI and SI-derived; ``"1"`` is dimensionless)."""
 
 JOINTS: tuple[str, ...] = ("oa", "oe", "ie", "ia")
@@ -137,10 +137,45 @@ for _axis in "xyz":
 _define("table.angle", "rad", Frame.INERTIAL, "rate-table angle about its axis")
 _define("table.rate", "rad/s", Frame.INERTIAL, "rate-table angular rate about its axis")
 
+for _axis in "xyz":
+    _A = _axis.upper()
+    _define(
+        f"ratetable.rate_{_axis}",
+        "rad/s",
+        Frame.CAMERA,
+        f"rate-table mode: gyro rate about its {_A} axis, as received from the gyro",
+    )
+    _define(
+        f"ratetable.mean_{_axis}",
+        "rad/s",
+        Frame.CAMERA,
+        f"rate-table mode: mean of the {_A} rate over the statistics window",
+    )
+    _define(
+        f"ratetable.std_{_axis}",
+        "rad/s",
+        Frame.CAMERA,
+        f"rate-table mode: standard deviation of the {_A} rate over the statistics window",
+    )
+_define(
+    "ratetable.error",
+    "rad/s",
+    Frame.CAMERA,
+    "rate-table mode: gyro rate about the table axis minus the table rate",
+)
+_define("ratetable.frame_index", "1", Frame.NONE, "rate-table mode: frame count since the start")
+_define("ratetable.frame_rate", "Hz", Frame.NONE, "rate-table mode: frames received per second")
+_define("ratetable.crc_errors", "1", Frame.NONE, "rate-table mode: frames with a wrong CRC")
+_define("ratetable.seq_gaps", "1", Frame.NONE, "rate-table mode: sequence counter gaps")
+_define("ratetable.frames_missing", "1", Frame.NONE, "rate-table mode: frames the gaps imply lost")
+_define("ratetable.bytes_skipped", "1", Frame.NONE, "rate-table mode: bytes in no good frame")
+_define("ratetable.status", "1", Frame.NONE, "rate-table mode: KVH status byte of the frame")
+_define("ratetable.temperature", "°C", Frame.NONE, "rate-table mode: gyro temperature field")
+
 _define("bench.cycle_jitter", "s", Frame.NONE, "bench tick start minus its deadline")
 _define("bench.cmd_latency", "s", Frame.NONE, "gyro frame sent to the board's torque command seen")
 
-del _axis, _j, _jn, _angle
+del _axis, _A, _j, _jn, _angle
 
 CHANNELS: MappingProxyType[str, ChannelDef] = MappingProxyType(_REGISTRY)
 """Every known channel, by name, in definition order."""
