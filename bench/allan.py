@@ -32,6 +32,7 @@ __all__ = [
     "BI_FLOOR_FACTOR",
     "allan_deviation",
     "arw_to_deg_per_sqrt_h",
+    "fit_noise_terms",
     "rate_to_deg_per_h",
     "read_arw",
     "read_bias_instability",
@@ -144,3 +145,35 @@ def read_rate_random_walk(taus: np.ndarray, adev: np.ndarray, slope_tol: float =
         raise ValueError("no region of slope +1/2 in the Allan deviation: no RRW to read")
     best = max(runs, key=lambda r: float(np.sum(1.0 / t[r])))
     return _fixed_slope_fit(t[best], a[best], 0.5, 3.0)
+
+
+def fit_noise_terms(
+    taus: np.ndarray,
+    adev: np.ndarray,
+    record_s: float,
+    tau_min_s: float = 10.0,
+    with_rrw: bool = False,
+) -> tuple[float, float, float]:
+    """(N [rad/√s], B [rad/s], K [rad/s/√s]) from the Allan variance as a sum of its terms,
+
+        σ²(τ) = N²/τ + (0.664·B)² + K²·τ/3,
+
+    by non-negative least squares (scipy's NNLS) over τ ≥ `tau_min_s` (below it the flicker
+    floor of a real gyro, and of the model's Gauss–Markov sum, is not flat yet), each point
+    weighted by its relative uncertainty, ∝ √(τ / record_s). Reading B off the minimum needs the
+    ARW line to have fallen well below the floor (τ ~ 10⁴ s for a tactical FOG); the sum does not.
+    `with_rrw` adds the K term (off by default: fitted where there is no rate random walk, K
+    takes some of the floor). `taus` in s, `adev` in rad/s (one axis)."""
+    from scipy.optimize import nnls
+
+    t, a = _check(taus, adev)
+    sel = t >= tau_min_s
+    if sel.sum() < 3:
+        raise ValueError(f"fewer than 3 taus ≥ {tau_min_s:g} s: the record is too short")
+    t, a = t[sel], a[sel]
+    cols = [1.0 / t, np.ones_like(t)] + ([t / 3.0] if with_rrw else [])
+    basis = np.column_stack(cols)
+    w = 1.0 / (a**2 * np.sqrt(t / record_s))
+    x, _ = nnls(basis * w[:, None], a**2 * w)
+    k = math.sqrt(x[2]) if with_rrw else 0.0
+    return math.sqrt(x[0]), math.sqrt(x[1]) / BI_FLOOR_FACTOR, k

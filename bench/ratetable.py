@@ -127,6 +127,7 @@ class RateTableReader:
         self.frame_rate_hz = math.nan
         self.started = time.monotonic()
         self.replies: list[str] = []
+        self._pending = b""
 
     # ----------------------------------------------------------------------------- set-up
 
@@ -149,16 +150,26 @@ class RateTableReader:
             commands.append(SetTemperatureUnits(temperature_units))
         commands.append(SetConfigMode(False))
         raw = b""
-        for command in commands:
+        for command in commands[:-1]:
             self.port.send_command(command)
             time.sleep(0.02)
             raw += read_available(self.link, 0.05)
+        raw += read_available(self.link, 0.0)
+        self.port.send_command(commands[-1])
+        # the unit streams again right after its reply to =CONFIG,0: what follows the reply is
+        # the new stream, kept for the next poll
         deadline = time.monotonic() + settle_s
+        end = -1
         while time.monotonic() < deadline:
-            raw += read_available(self.link, 0.05)
+            raw += read_available(self.link, 0.02)
+            end = raw.find(b"CONFIG,0\r\n")
+            if end >= 0:
+                end += len(b"CONFIG,0\r\n")
+                break
+        head, self._pending = (raw[:end], raw[end:]) if end >= 0 else (raw, b"")
         self.replies = [
             line.decode("ascii", "replace").strip()
-            for line in raw.split(b"\n")
+            for line in head.split(b"\n")
             if line.strip() and all(32 <= b < 127 or b == 13 for b in line)
         ]
         if data_rate_hz is not None:
@@ -184,6 +195,8 @@ class RateTableReader:
         """Read what has arrived (waiting up to `timeout_s` for the first byte), decode, take
         every good frame; returns how many."""
         data = read_available(self.link, timeout_s)
+        if self._pending:
+            data, self._pending = self._pending + data, b""
         if not data:
             return 0
         if self.on_bytes is not None:

@@ -146,7 +146,7 @@ class EmulatedRateTable:
         if not self._block_start <= k < self._block_start + len(self._block):
             n = max(1, round(BLOCK_S * self._rate))
             dt = 1.0 / self._rate
-            t1 = self._t0_s + (k + np.arange(n)) * dt
+            t1 = self._t0_s + (k + 1 + np.arange(n)) * dt
             true = np.tile(self.earth, (n, 1))
             true[:, self.axis] += self.profile.mean_rate(t1 - dt, t1)
             self._block = self._model.sample_block(true)
