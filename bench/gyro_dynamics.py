@@ -40,7 +40,7 @@ from scipy.signal import freqz, lfilter, windows
 
 from bench.metrics.frequency import bandwidth_hz as _bandwidth_from_points
 from bench.metrics.frequency import closed_loop_response
-from plant_sim.fog import FogParams, _zoh_end_ba, design_bandwidth_filter
+from plant_sim.fog import FogParams, design_bandwidth_filter, zoh_end_ba
 
 HALF_POWER_DB: float = 10.0 * math.log10(0.5)
 """−3.01 dB: the point `design_bandwidth_filter` places at `bandwidth_hz`."""
@@ -237,7 +237,7 @@ def _filter_delay_s(bandwidth: float, order: int, fs: float) -> float:
 
 
 def _corner_gain(order: int, corner_rad_s: float, fs: float, f_hz: float) -> float:
-    b, a = _zoh_end_ba(order, corner_rad_s, 1.0 / fs)
+    b, a = zoh_end_ba(order, corner_rad_s, 1.0 / fs)
     _, h = freqz(b, a, worN=[2.0 * math.pi * f_hz / fs])
     return float(abs(h[0]))
 
@@ -269,7 +269,7 @@ def _fit_order(
     # parametrized by the prototype corner, as design_bandwidth_filter solves for it (it costs
     # ~10 ms a call), then mapped back to bandwidth_hz
     def residual(x: np.ndarray) -> np.ndarray:
-        b, a = _zoh_end_ba(order, math.exp(x[0]), 1.0 / fs)
+        b, a = zoh_end_ba(order, math.exp(x[0]), 1.0 / fs)
         _, hf = freqz(b, a, worN=w)
         samples = x[1] * fs
         whole = math.floor(samples + 1e-9)

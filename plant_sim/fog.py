@@ -273,7 +273,7 @@ class FogParams:
         )
 
 
-def _zoh_end_ba(order: int, corner_rad_s: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def zoh_end_ba(order: int, corner_rad_s: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     if order == 1:
         a = math.exp(-corner_rad_s * dt)
         return np.array([1.0 - a, 0.0]), np.array([1.0, -a])
@@ -314,7 +314,7 @@ def design_bandwidth_filter(
     omega = 2.0 * math.pi * f_match * dt
 
     def err(log_corner: float) -> float:
-        b, a = _zoh_end_ba(order, math.exp(log_corner), dt)
+        b, a = zoh_end_ba(order, math.exp(log_corner), dt)
         return _gain(b, a, omega) - target
 
     # The order-2 gain is not monotonic in the corner near Nyquist: take the largest root (the
@@ -325,7 +325,7 @@ def design_bandwidth_filter(
     for hi, lo, e_hi, e_lo in zip(grid[:-1], grid[1:], errs[:-1], errs[1:], strict=True):
         if e_hi >= 0.0 > e_lo:
             log_corner = brentq(err, lo, hi, xtol=1e-14, rtol=1e-15)
-            return _zoh_end_ba(order, math.exp(log_corner), dt)
+            return zoh_end_ba(order, math.exp(log_corner), dt)
     raise AssertionError("no corner gives the requested discrete −3 dB point")
 
 
