@@ -5,6 +5,11 @@ bias tests), sines and chirps (dynamics; the thesis used a 1 Hz → 1 kHz chirp 
 the table's angular rate about its axis [rad/s] is a profile with an analytic angle, so that the
 FOG gets the exact mean rate over each output interval, as a real gyro integrates it. The table
 axis is one of the sensor's x, y, z; other axes see only `earth_rate_rad_s` (sensor frame).
+
+A run made of several parts (plateaus, then a chirp, ...) is a `ProfileSequence` of segments
+played end to end; a `Hold` is one constant rate. Profiles with plateaus (`Plateaus`, `Hold`,
+a sequence) give their constant-rate stretches as (start, end, rate) windows, the input of
+`bench.scale_factor.plateau_means`.
 """
 
 from __future__ import annotations
@@ -12,13 +17,14 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from plant_sim.fog import FogModel
 
-AXES = "xyz"
+AXES: tuple[str, ...] = ("x", "y", "z")
+"""The sensor axes a table can turn (a tuple: with the string "xyz", "" and "xy" were `in` it)."""
 
 
 class RateProfile(ABC):
@@ -140,6 +146,114 @@ class ChirpRate(RateProfile):
         r = self.rate(grid)
         cum = np.concatenate([[0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(grid))])
         return np.interp(t, grid, cum)
+
+
+@dataclass(frozen=True)
+class Hold(RateProfile):
+    """One constant rate [rad/s] for `duration_s` (a table set to a rate and left there)."""
+
+    rate_rad_s: float
+    duration_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_rad_s) and math.isfinite(self.duration_s)):
+            raise ValueError("Hold needs a finite rate and duration")
+        if not self.duration_s > 0:
+            raise ValueError("duration_s must be > 0")
+
+    def rate(self, t: np.ndarray) -> np.ndarray:
+        return np.full_like(np.asarray(t, float), self.rate_rad_s)
+
+    def angle(self, t: np.ndarray) -> np.ndarray:
+        return self.rate_rad_s * np.asarray(t, float)
+
+    def plateau_windows(self, margin_s: float = 0.5) -> list[tuple[float, float, float]]:
+        """The one (start, end, rate) window, `margin_s` in from the ends."""
+        return [(margin_s, self.duration_s - margin_s, self.rate_rad_s)]
+
+
+@dataclass(frozen=True)
+class ProfileSequence(RateProfile):
+    """Segments played end to end: segment i runs from the sum of the durations before it, with
+    its own time starting at 0 there and its angle offset by the angle travelled so far (the
+    angle is continuous; the rate steps if one segment does not end at the next one's first
+    rate). Before 0 the rate holds the first segment's starting rate, after the end the last
+    segment's final rate."""
+
+    segments: Sequence[RateProfile]
+    _starts: np.ndarray = field(init=False, repr=False, compare=False)
+    _offsets: np.ndarray = field(init=False, repr=False, compare=False)
+    _angle0: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        segs = tuple(self.segments)
+        if not segs:
+            raise ValueError("ProfileSequence needs at least one segment")
+        for s in segs:
+            if not isinstance(s, RateProfile):
+                raise ValueError(f"a segment must be a RateProfile, got {s!r}")
+            if not s.duration_s > 0:
+                raise ValueError(f"a segment must last > 0 s, got {s!r}")
+        durations = np.array([s.duration_s for s in segs], float)
+        ends = [s.angle(np.array([0.0, s.duration_s])) for s in segs]
+        travelled = np.array([a1 - a0 for a0, a1 in ends])
+        object.__setattr__(self, "segments", segs)
+        object.__setattr__(self, "_starts", np.concatenate([[0.0], np.cumsum(durations)[:-1]]))
+        object.__setattr__(self, "_offsets", np.concatenate([[0.0], np.cumsum(travelled)[:-1]]))
+        object.__setattr__(self, "_angle0", np.array([a0 for a0, _ in ends]))
+
+    @property
+    def duration_s(self) -> float:  # type: ignore[override]
+        return float(self._starts[-1] + self.segments[-1].duration_s)
+
+    @property
+    def starts_s(self) -> tuple[float, ...]:
+        """Where each segment starts [s]."""
+        return tuple(float(s) for s in self._starts)
+
+    def _each(self, t: np.ndarray, fn) -> np.ndarray:
+        """fn(i, segment, local time clipped to the segment) evaluated where t falls in it."""
+        t = np.asarray(t, float)
+        flat = t.ravel()
+        out = np.empty_like(flat)
+        idx = np.clip(np.searchsorted(self._starts, flat, side="right") - 1, 0, None)
+        for i, seg in enumerate(self.segments):
+            sel = idx == i
+            if sel.any():
+                local = np.clip(flat[sel] - self._starts[i], 0.0, seg.duration_s)
+                out[sel] = fn(i, seg, local)
+        return out.reshape(t.shape)
+
+    def rate(self, t: np.ndarray) -> np.ndarray:
+        return self._each(t, lambda _i, seg, local: seg.rate(local))
+
+    def angle(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, float)
+        inside = self._each(
+            t, lambda i, seg, local: self._offsets[i] + seg.angle(local) - self._angle0[i]
+        )
+        # outside [0, duration] the rate holds (see rate()): the angle goes on linearly
+        first, last, end = self.segments[0], self.segments[-1], self.duration_s
+        r0 = float(first.rate(np.array([0.0]))[0])
+        r1 = float(last.rate(np.array([last.duration_s]))[0])
+        return inside + np.where(t < 0, r0 * t, 0.0) + np.where(t > end, r1 * (t - end), 0.0)
+
+    def plateau_windows(self, margin_s: float = 0.5) -> list[tuple[float, float, float]]:
+        """(start, end, rate) of every constant-rate stretch of the segments that have them
+        (`Plateaus`, `Hold`, nested sequences), in the sequence's time, `margin_s` in from
+        their ends. Two segments holding the same rate back to back give two windows."""
+        out = []
+        for start, seg in zip(self._starts, self.segments, strict=True):
+            windows = getattr(seg, "plateau_windows", None)
+            if windows is None:
+                continue
+            for s, e, r in windows(margin_s):
+                if not e > s:
+                    raise ValueError(
+                        f"a margin of {margin_s:g} s leaves nothing of a plateau at {r:g} rad/s"
+                    )
+                out.append((float(start + s), float(start + e), r))
+        return out
 
 
 class RateTable:
