@@ -8,6 +8,7 @@ import os
 import re
 import sys
 from collections.abc import Iterator
+from pathlib import Path
 from typing import BinaryIO, TextIO
 
 from bench.errors import CliError
@@ -75,7 +76,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _register_emulate(gsub)
 
 
-DEFAULT_PROFILE = "bench/profiles/demo.toml"
+DEFAULT_PROFILE = str(Path(__file__).parent / "profiles" / "demo.toml")
 
 
 def _register_emulate(gsub: argparse._SubParsersAction) -> None:

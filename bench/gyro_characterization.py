@@ -191,13 +191,15 @@ def _windows(data: RateTableData, profile: RateProfile | None, step: float):
     """(source, [(start, end, table rate)]) of the run's plateaus."""
     if profile is not None:
         get = getattr(profile, "plateau_windows", None)
-        windows = get(PLATEAU_MARGIN_S) if get is not None else []
+        m = PLATEAU_MARGIN_S
+        full = get(0.0) if get is not None else []
         end = data.t[-1] if len(data.t) else 0.0
-        return "profile", [w for w in windows if w[1] <= end]
+        windows = [(s + m, e - m, r) for s, e, r in full if e - s > 2 * m + 0.5 and e <= end]
+        return "profile", windows
     from bench.plateau_segmentation import find_plateaus, nominal_levels
 
     found = find_plateaus(data.t, data.table_axis_rate)
-    return "segmentation", nominal_levels(found, step)
+    return "segmentation", nominal_levels(found, step, margin_s=PLATEAU_MARGIN_S)
 
 
 def _mean_on(data: RateTableData, start: float, end: float) -> tuple[np.ndarray, np.ndarray]:
@@ -256,7 +258,7 @@ def _noise(c: Characterization, data: RateTableData, windows) -> None:
     for j, a in enumerate(AXES):
         col = adev[:, j]
         bi = None
-        if _has_floor(taus[ok], col[ok]):
+        if _has_floor(taus[ok], col[ok], e - s):
             bi = _try(lambda *a: allan.fit_noise_terms(*a)[1], taus[ok], col[ok], e - s)
         elif a == c.axis and ok.sum() >= 2:
             bound = float(np.min(col[ok]) / allan.BI_FLOOR_FACTOR)
@@ -275,14 +277,15 @@ def _noise(c: Characterization, data: RateTableData, windows) -> None:
         )
 
 
-def _has_floor(taus: np.ndarray, adev: np.ndarray, slope: float = 0.25) -> bool:
-    """True if the deviation's minimum lies where its log-log slope is flat (|slope| below
-    `slope`): the floor is reached, so the minimum reads the bias instability."""
-    if len(taus) < 4:
+def _has_floor(taus: np.ndarray, adev: np.ndarray, record_s: float) -> bool:
+    """True if the bias-instability floor is reached within the taus: the fitted floor
+    0.664·B lies above the ARW line N/√τ at the longest tau. Otherwise the minimum, and the
+    fitted constant, are still mostly white noise."""
+    try:
+        n, b, _ = allan.fit_noise_terms(taus, adev, record_s)
+    except ValueError:
         return False
-    local = np.gradient(np.log(adev), np.log(taus))
-    k = int(np.argmin(adev))
-    return bool(abs(local[k]) < slope and k < len(taus) - 1)
+    return bool(b > 0 and allan.BI_FLOOR_FACTOR * b >= n / math.sqrt(taus[-1]))
 
 
 def _try(fn, *a) -> float | None:
@@ -325,7 +328,7 @@ def _dynamics(c: Characterization, data: RateTableData, profile: RateProfile | N
     f_lo = max(f0, 2.0 / (end - start))
     resp = gyro_dynamics.measure_response(u, y, fs, f_lo, f_hi)
     fit = gyro_dynamics.fit_fog_dynamics(resp, fs, integrating=False)
-    arx = gyro_dynamics.fit_arx(u, y, 2, 2, max(1, round(fit.latency_s * fs)))
+    arx = gyro_dynamics.fit_arx(u, y, 2, 4, max(1, math.floor(fit.latency_s * fs)))
     c.dynamics = Dynamics(
         (float(start), float(end)),
         float(f_lo),
@@ -455,7 +458,7 @@ def summary_rows(c: Characterization) -> list[tuple[str, str, str]]:
                 f"order {d.fit.order}, {d.fit.bandwidth_hz:.1f} Hz, {d.fit.latency_s * 1e3:.3f} ms",
                 f"rms {d.fit.rms_error_db:.2f} dB / {d.fit.rms_error_deg:.2f}°",
             ),
-            ("ARX(2,2) simulation fit", f"{d.arx_simulation_fit_pct:.2f} %", ""),
+            ("ARX(2,4) simulation fit", f"{d.arx_simulation_fit_pct:.2f} %", ""),
         ]
     return rows
 
