@@ -244,9 +244,12 @@ def run_ratetable(args: argparse.Namespace) -> int:
         if emulator is not None:
             emulator.terminate()
             try:
-                emulator.wait(5)
+                _, err = emulator.communicate(timeout=5)
             except subprocess.TimeoutExpired:
                 emulator.kill()
+                _, err = emulator.communicate()
+            if emulator.returncode not in (0, -signal.SIGTERM):
+                print(f"bench: the emulated table failed:\n{err}", file=sys.stderr)
         link.close()
         if session is not None:
             session.close()

@@ -43,7 +43,7 @@ from plant_sim.rate_table import AXES, ChirpRate, ProfileSequence, RateProfile, 
 
 PLATEAU_MARGIN_S = 0.5
 """Seconds left out at each end of a plateau (the table settling, the gyro's filter)."""
-MIN_ALLAN_S = 20.0
+MIN_ALLAN_S = 10.0
 """Shortest plateau worth an Allan deviation (τ up to a tenth of it)."""
 
 
@@ -327,6 +327,16 @@ def _dynamics(c: Characterization, data: RateTableData, profile: RateProfile | N
     f_hi = min(f1, 0.45 * fs)
     f_lo = max(f0, 2.0 / (end - start))
     resp = gyro_dynamics.measure_response(u, y, fs, f_lo, f_hi)
+    bandwidth = gyro_dynamics.bandwidth_hz(resp)
+    if not math.isfinite(bandwidth):
+        gain_db = 20 * math.log10(resp.gain[-1] / resp.gain[0])
+        c.notes.append(
+            f"the chirp ({f0:g}–{f1:g} Hz) does not reach the gyro's bandwidth (gain "
+            f"{gain_db:+.2f} dB at {resp.f_hz[-1]:.0f} Hz): low-frequency delay "
+            f"{gyro_dynamics.total_delay_s(resp) * 1e3:.3f} ms, no bandwidth or model fit; "
+            f"sweep past the bandwidth (e.g. 1 Hz → 0.4 × the data rate) for those"
+        )
+        return
     fit = gyro_dynamics.fit_fog_dynamics(resp, fs, integrating=False)
     arx = gyro_dynamics.fit_arx(u, y, 2, 4, max(1, math.floor(fit.latency_s * fs)))
     c.dynamics = Dynamics(
@@ -336,7 +346,7 @@ def _dynamics(c: Characterization, data: RateTableData, profile: RateProfile | N
         [float(v) for v in resp.f_hz],
         [float(v) for v in resp.gain],
         [float(v) for v in resp.phase_rad],
-        gyro_dynamics.bandwidth_hz(resp),
+        bandwidth,
         gyro_dynamics.total_delay_s(resp),
         fit,
         [float(v) for v in arx.a],

@@ -86,7 +86,7 @@ SEGMENT_KINDS = tuple(SEGMENT_KEYS)
 TOP_LEVEL_KEYS = ("axis", "description", "segment")
 MAX_DURATION_S = 86_400.0
 MAX_FREQUENCY_HZ = 5_000.0
-"""The emulated chirp integrates its rate on a 100 kHz grid: 20 points a cycle at the most."""
+"""The top data rate of a KVH DSP-1750 (5 kHz): a table rate above it is not measurable."""
 
 
 class ProfileError(ValueError):

@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.special import sici
 
 from plant_sim.fog import FogModel
 
@@ -123,29 +124,34 @@ class SineRate(RateProfile):
 @dataclass(frozen=True)
 class ChirpRate(RateProfile):
     """A logarithmic chirp of the rate, f0 → f1 over `duration_s` (the thesis: 1 Hz → 1 kHz in
-    50 s). Its angle is the numerical integral of the rate on a fine grid (exact to the grid)."""
+    50 s). Its angle is exact, in closed form: with k = f1/f0, u = k^(t/L) and c = 2π·f0·L/ln k
+    the phase is c·(u − 1), and ∫ sin(c(u − 1)) dt = L/ln k · [cos c·Si(cu) − sin c·Ci(cu)]
+    (scipy's sine and cosine integrals), so any stretch of a long chirp costs the same."""
 
     amplitude_rad_s: float
     f0_hz: float
     f1_hz: float
     duration_s: float = 50.0
-    grid_hz: float = 100_000.0
+
+    def _c(self) -> tuple[float, float]:
+        log_k = math.log(self.f1_hz / self.f0_hz)
+        return log_k, 2 * math.pi * self.f0_hz * self.duration_s / log_k
 
     def _phase(self, t: np.ndarray) -> np.ndarray:
-        k = self.f1_hz / self.f0_hz
-        length = self.duration_s
-        tau = np.asarray(t, float) / length
-        return 2 * math.pi * self.f0_hz * length / math.log(k) * (k**tau - 1)
+        log_k, c = self._c()
+        return c * np.expm1(log_k * np.asarray(t, float) / self.duration_s)
 
     def rate(self, t: np.ndarray) -> np.ndarray:
         return self.amplitude_rad_s * np.sin(self._phase(t))
 
     def angle(self, t: np.ndarray) -> np.ndarray:
-        t = np.asarray(t, float)
-        grid = np.linspace(0.0, self.duration_s, round(self.duration_s * self.grid_hz) + 1)
-        r = self.rate(grid)
-        cum = np.concatenate([[0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(grid))])
-        return np.interp(t, grid, cum)
+        """The angle from t = 0 [rad]; held outside [0, duration] like the rate's integral."""
+        log_k, c = self._c()
+        t = np.clip(np.asarray(t, float), 0.0, self.duration_s)
+        si, ci = sici(c * np.exp(log_k * t / self.duration_s))
+        si0, ci0 = sici(c)
+        scale = self.amplitude_rad_s * self.duration_s / log_k
+        return scale * (math.cos(c) * (si - si0) - math.sin(c) * (ci - ci0))
 
 
 @dataclass(frozen=True)

@@ -108,10 +108,13 @@ def test_a_sweep_is_not_a_plateau() -> None:
     tp = load_profile(PROFILES_DIR / "demo.toml")
     t, z = _run(tp.profile)
     found = find_plateaus(t, z)
-    chirp_start = tp.profile.starts_s[1]
-    assert len(found) == 5 and found[-1].end <= chirp_start + 0.11
+    chirp_start = tp.profile.starts_s[2]
+    # the rest and the first 0 °/s plateau are one stretch of constant rate: 6 plateaus of 7
+    assert len(found) == 6 and found[-1].end <= chirp_start + 0.11
+    assert found[0].end == pytest.approx(tp.profile.starts_s[1] + 3.0, abs=0.11)
     windows = match_levels(found, tp.levels_rad_s)
-    assert [w[2] for w in windows] == [w[2] for w in tp.profile.plateau_windows(0.0)]
+    levels = [w[2] for w in tp.profile.plateau_windows(0.0)]
+    assert [w[2] for w in windows] == levels[1:]
     # a sweep alone has no quiet blocks to learn the noise from: the gyro's own noise then
     chirp = load_profile(PROFILES_DIR / "thesis_chirp.toml")
     t, z = _run(chirp.profile)

@@ -78,7 +78,7 @@ def test_the_example_profiles_load() -> None:
     chirp = load_profile(PROFILES_DIR / "thesis_chirp.toml")
     assert chirp.profile.segments == (ChirpRate(RAD_PER_DEG, 1.0, 1000.0, 50.0),)
     demo = load_profile(PROFILES_DIR / "demo.toml")
-    assert demo.profile.duration_s < 60 and len(demo.profile.segments) == 2
+    assert demo.profile.duration_s < 60 and len(demo.profile.segments) == 3
     t, _, out = demo.rate_table(FogModel(FogParams(), 1000.0)).run(2.0)
     assert len(t) == 2000 and out.shape == (2000, 3)
 
