@@ -171,6 +171,13 @@ def run_ratetable(args: argparse.Namespace) -> int:
         raise CliError(f"--bench-id: {exc}") from None
     if not args.emulate and (args.fog_config or args.faults):
         raise CliError("--fog-config and --faults apply to --emulate only")
+    if args.faults:
+        from bench.table_emulator import StreamFaults
+
+        try:
+            StreamFaults.parse(args.faults)
+        except ValueError as exc:
+            raise CliError(f"--faults: {exc}") from None
     profile_path = args.profile or (DEFAULT_PROFILE if args.emulate else None)
     table = _load_profile(profile_path)
     axis = args.axis or (table.axis if table else "z")

@@ -207,6 +207,11 @@ class _Monitor:
                 for k in self.lo
             }
             rate = self.samples / dt if dt > 0 else 0.0
+            if "ratetable.rate_x" in self.last:
+                text = _ratetable_line(self.t, g, rate, self.lost, self.bad)
+                events, self.events = self.events, []
+                self.samples = 0
+                return events, text
             torques = " ".join(
                 f"{g(f'torque_applied.{j}', math.nan):6.1f}" for j in ("oa", "oe", "ie", "ia")
             )
@@ -222,6 +227,23 @@ class _Monitor:
             for k in self.lo:
                 self.lo[k], self.hi[k] = math.inf, -math.inf
         return events, text
+
+
+def _ratetable_line(t: float, g: Any, rate: float, lost: int, bad: int) -> str:
+    """The monitor's line for a bench in rate-table mode: the gyro against the table."""
+    d, dh = 180.0 / math.pi, 180.0 / math.pi * 3600.0
+    rates = " ".join(f"{g(f'ratetable.rate_{a}', math.nan) * d:9.4f}" for a in "xyz")
+    sigma = " ".join(f"{g(f'ratetable.std_{a}', math.nan) * dh:6.1f}" for a in "xyz")
+    counts = " ".join(
+        f"{k} {int(g(f'ratetable.{k}', 0))}"
+        for k in ("crc_errors", "seq_gaps", "frames_missing", "bytes_skipped")
+    )
+    return (
+        f"t {t:8.2f} s  rate {rates} °/s  table {g('table.rate', math.nan) * d:9.4f} °/s  "
+        f"error {g('ratetable.error', math.nan) * dh:8.1f} °/h  σ {sigma} °/h  "
+        f"{g('ratetable.frame_rate', math.nan):5.0f} frames/s  {counts}  "
+        f"{rate:5.0f} samples/s  lost {lost}  bad {bad}"
+    )
 
 
 def run_monitor(args: argparse.Namespace) -> int:
