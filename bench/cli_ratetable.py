@@ -110,6 +110,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_ratetable)
 
 
+def _offset(text: str) -> float | str:
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"want seconds or 'auto', got {text!r}") from None
+
+
+def _fixed_offset(args: argparse.Namespace) -> float:
+    return 0.0 if args.profile_offset == "auto" else float(args.profile_offset)
+
+
 def _load_profile(path: str | None):
     if path is None:
         return None
@@ -184,7 +197,7 @@ def run_ratetable(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/ratetable-{time.strftime('%Y%m%d-%H%M%S')}")
     duration = args.duration
     if duration is None and table is not None:
-        duration = table.profile.duration_s + args.profile_offset
+        duration = table.profile.duration_s + _fixed_offset(args)
     try:
         link = open_serial("pty:" if args.emulate else args.serial, timeout=0.0)
     except LinkError as exc:
@@ -197,7 +210,7 @@ def run_ratetable(args: argparse.Namespace) -> int:
             args.data_rate,
             axis,
             table.profile if table else None,
-            args.profile_offset,
+            _fixed_offset(args),
         )
     )
     pub = run.publisher
@@ -277,11 +290,32 @@ def _print_counters(c: dict[str, int], rate: int) -> None:
 def _characterize(data: Any, table: Any, args: argparse.Namespace, out: Path, counters) -> int:
     from bench.gyro_characterization import characterize, print_summary, write_outputs
 
+    offset = _fixed_offset(args)
+    if table is not None and args.profile_offset == "auto":
+        import dataclasses
+
+        from bench.profile_alignment import estimate_profile_offset
+
+        try:
+            offset = estimate_profile_offset(
+                data.t - data.t[0] + 1.0 / data.data_rate_hz,
+                data.table_axis_rate,
+                table.profile,
+                data.data_rate_hz,
+            )
+        except ValueError as exc:
+            raise CliError(f"--profile-offset auto: {exc}") from None
+        dt = 1.0 / data.data_rate_hz
+        data = dataclasses.replace(
+            data, table_rate=table.profile.mean_rate(data.t - offset - dt, data.t - offset)
+        )
+        print(f"profile offset (cross-correlation): {offset:.3f} s")
     try:
         result = characterize(
             data,
             table.profile if table else None,
             level_step_rad_s=args.level_step / RAD_TO_DEG,
+            profile_offset_s=offset,
         )
     except ValueError as exc:
         print(
@@ -290,6 +324,11 @@ def _characterize(data: Any, table: Any, args: argparse.Namespace, out: Path, co
         )
         return 1
     result.stream = counters
+    if args.profile_offset == "auto":
+        result.notes.append(
+            f"profile offset {offset:.3f} s estimated by cross-correlation (good to a frame: "
+            "the latency from a chirp carries that uncertainty)"
+        )
     paths = write_outputs(result, data, out)
     print_summary(result)
     print("wrote " + ", ".join(str(p) for p in paths))

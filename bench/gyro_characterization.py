@@ -187,14 +187,17 @@ def _finite(obj: Any) -> Any:
 # ------------------------------------------------------------------------------ the analyses
 
 
-def _windows(data: RateTableData, profile: RateProfile | None, step: float):
-    """(source, [(start, end, table rate)]) of the run's plateaus."""
+def _windows(data: RateTableData, profile: RateProfile | None, step: float, offset: float):
+    """(source, [(start, end, table rate)]) of the run's plateaus, on the frame clock."""
     if profile is not None:
         get = getattr(profile, "plateau_windows", None)
         m = PLATEAU_MARGIN_S
-        full = get(0.0) if get is not None else []
+        full = [(s + offset, e + offset, r) for s, e, r in (get(0.0) if get else [])]
+        first = data.t[0] - 1.0 / data.data_rate_hz - 1e-9 if len(data.t) else 0.0
         end = data.t[-1] if len(data.t) else 0.0
-        windows = [(s + m, e - m, r) for s, e, r in full if e - s > 2 * m + 0.5 and e <= end]
+        windows = [
+            (s + m, e - m, r) for s, e, r in full if e - s > 2 * m + 0.5 and first <= s and e <= end
+        ]
         return "profile", windows
     from bench.plateau_segmentation import find_plateaus, nominal_levels
 
@@ -313,8 +316,12 @@ def _dynamic_segments(profile: RateProfile | None) -> list[tuple[float, float, f
     return out
 
 
-def _dynamics(c: Characterization, data: RateTableData, profile: RateProfile | None) -> None:
-    segs = [s for s in _dynamic_segments(profile) if s[3] > s[2]]
+def _dynamics(
+    c: Characterization, data: RateTableData, profile: RateProfile | None, offset: float
+) -> None:
+    segs = [
+        (s + offset, e + offset, f0, f1) for s, e, f0, f1 in _dynamic_segments(profile) if f1 > f0
+    ]
     if not segs:
         return
     start, end, f0, f1 = max(segs, key=lambda s: s[1] - s[0])
@@ -359,12 +366,15 @@ def characterize(
     data: RateTableData,
     profile: RateProfile | None = None,
     level_step_rad_s: float = math.radians(1.0),
+    profile_offset_s: float = 0.0,
 ) -> Characterization:
-    """Every analysis the run has data for (see the module doc). ValueError if it has none."""
+    """Every analysis the run has data for (see the module doc). ValueError if it has none.
+    `profile_offset_s`: the profile starts that long after the frame clock's 0 (the table rate
+    in `data` must already be shifted by it)."""
     if len(data.t) < 2:
         raise ValueError("the run holds fewer than 2 frames")
     c = Characterization(data.axis, data.data_rate_hz, float(data.t[-1] - data.t[0]), len(data.t))
-    source, windows = _windows(data, profile, level_step_rad_s)
+    source, windows = _windows(data, profile, level_step_rad_s, profile_offset_s)
     c.plateau_source = source
     if windows:
         _scale_factor(c, data, windows)
@@ -372,7 +382,7 @@ def characterize(
     else:
         c.notes.append("no plateaus in the run: no scale factor, bias or noise figures")
     try:
-        _dynamics(c, data, profile)
+        _dynamics(c, data, profile, profile_offset_s)
     except ValueError as exc:
         c.notes.append(f"dynamics: {exc}")
     if c.scale_factor is None and not c.noise and c.dynamics is None and not c.bias_rad_s:
