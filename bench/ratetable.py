@@ -202,11 +202,12 @@ class RateTableReader:
         if self.on_bytes is not None:
             self.on_bytes("gyro_to_bench", data, self.t_s)
         frames = self.port.decoder.feed(data)
-        for frame in frames:
-            self._take(frame)
+        samples = [self._take(frame) for frame in frames]
+        if self.publish is not None and samples:
+            self._publish(samples)
         return len(frames)
 
-    def _take(self, frame: FormatAFrame) -> None:
+    def _take(self, frame: FormatAFrame) -> tuple[float, dict[str, float]]:
         seq = frame.sequence
         if self._last_seq is None:
             self.index = 0
@@ -222,9 +223,7 @@ class RateTableReader:
         self._cols.append((self.index, t, x, y, z))
         if self.frames % self._stats_every == 0 or self.frames == 1:
             self._update_stats()
-        if self.publish is None:
-            return
-        values = {
+        return t, {
             "ratetable.rate_x": x,
             "ratetable.rate_y": y,
             "ratetable.rate_z": z,
@@ -233,14 +232,22 @@ class RateTableReader:
             "ratetable.temperature": float(frame.temperature),
             **self._stats,
         }
+
+    def _publish(self, samples: list[tuple[float, dict[str, float]]]) -> None:
+        """Publish the frames of one read; the table is looked up once for all of them."""
+        assert self.publish is not None
         if self.profile is not None:
-            tp = t - self.profile_offset_s
+            tp = np.array([t for t, _ in samples]) - self.profile_offset_s
             dt = 1.0 / self.data_rate_hz
-            rate = float(self.profile.mean_rate(np.array([tp - dt]), np.array([tp]))[0])
-            values["table.rate"] = rate
-            values["table.angle"] = float(self.profile.angle(np.array([tp]))[0])
-            values["ratetable.error"] = (x, y, z)[self._ax] - rate
-        self.publish(t, values)
+            rates = self.profile.mean_rate(tp - dt, tp).tolist()
+            angles = self.profile.angle(tp).tolist()
+            axis = f"ratetable.rate_{self.axis}"
+            for (_, values), rate, angle in zip(samples, rates, angles, strict=True):
+                values["table.rate"] = rate
+                values["table.angle"] = angle
+                values["ratetable.error"] = values[axis] - rate
+        for t, values in samples:
+            self.publish(t, values)
 
     def _update_stats(self) -> None:
         now = time.monotonic()
