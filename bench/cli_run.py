@@ -241,11 +241,13 @@ class _Benches:
             port = free_tcp_port()
             server = open_session(listen_port=port)
             self.sessions.append(server)
-            self.services.append(
-                BenchService(
-                    server, ServiceConfig(bench_id=p.bench_id, record_dir=self.out / "runs")
-                ).start()
-            )
+            fog = None
+            if p.fog_config is not None:
+                from bench.fog_config import load_fog_config
+
+                fog = load_fog_config(p.fog_config)
+            config = ServiceConfig(bench_id=p.bench_id, record_dir=self.out / "runs", fog=fog)
+            self.services.append(BenchService(server, config).start())
             ids, endpoints = [p.bench_id], [f"tcp/127.0.0.1:{port}"]
         else:
             for k in range(self.n):
@@ -264,6 +266,7 @@ class _Benches:
                             str(port),
                             "--record-dir",
                             str(self.out / "runs"),
+                            *(["--fog-config", str(p.fog_config)] if p.fog_config else []),
                         ],
                         stdout=subprocess.DEVNULL,
                         stderr=subprocess.PIPE,

@@ -62,6 +62,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--record-dir", default="runs", help="where each run's record goes")
     p.add_argument("--controller", default="stabilizer", help="the emulated board's control law")
     p.add_argument("--nav-hz", type=float, default=100.0, help="nav unit rate (0: none)")
+    p.add_argument(
+        "--fog-config",
+        metavar="FILE",
+        default=None,
+        help="the gyro the plant carries (JSON, e.g. a rate-table run's fog_config.json)",
+    )
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     _session_args(p, serving=True)
     p.set_defaults(func=run_serve)
@@ -100,12 +106,21 @@ def run_serve(args: argparse.Namespace) -> int:
         )
     if not (args.nav_hz == 0 or 1 <= args.nav_hz <= 1000):
         raise CliError(f"--nav-hz must be 0 (none) or 1–1000, got {args.nav_hz}")
+    fog = None
+    if args.fog_config is not None:
+        from bench.fog_config import FogConfigError, load_fog_config
+
+        try:
+            fog = load_fog_config(args.fog_config)
+        except FogConfigError as exc:
+            raise CliError(f"--fog-config: {exc}") from None
     session = _open(args, serving=True)
     config = ServiceConfig(
         bench_id=args.bench_id,
         record_dir=Path(args.record_dir),
         controller=args.controller,
         nav_hz=args.nav_hz,
+        fog=fog,
     )
     service = BenchService(session, config).start()
     where = args.zenoh_config or f"tcp/127.0.0.1:{args.port}"

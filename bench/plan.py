@@ -101,6 +101,9 @@ class Plan:
     """The emulated board's deliberately broken variant ("none": the good board)."""
     comparisons: tuple[str, ...] = field(default_factory=tuple)
     """Other controllers to run the same cases with, for a side-by-side table."""
+    fog_config: Path | None = None
+    """`[bench] fog_config`: the gyro the local bench's plant carries (a FOG configuration
+    file, relative to the plan), e.g. the one a rate-table run measured."""
 
 
 class _Lines:
@@ -276,6 +279,18 @@ def load_plan(path: str | Path) -> Plan:
                 "board.compare_with",
                 f"{c!r} is not a controller ({', '.join(CONTROLLERS)})",
             )
+    fog_config = None
+    if "fog_config" in bench:
+        from bench.fog_config import FogConfigError, load_fog_config
+
+        where = lines.of("fog_config", table="bench")
+        fog_config = path.parent / str(bench["fog_config"])
+        if target != "local":
+            raise PlanError(path, where, "bench.fog_config", "only a local bench takes one")
+        try:
+            load_fog_config(fog_config)
+        except FogConfigError as exc:
+            raise PlanError(path, where, "bench.fog_config", str(exc)) from None
     raw_cases = data.get("cases")
     if not isinstance(raw_cases, list) or not raw_cases:
         raise PlanError(path, None, "cases", "a plan needs at least one [[cases]] table")
@@ -297,4 +312,5 @@ def load_plan(path: str | Path) -> Plan:
         cases,
         variant,
         comparisons,
+        fog_config,
     )

@@ -65,6 +65,9 @@ class ServiceConfig:
     telemetry_batch: int = 50
     warmup_limit_s: float = 3.0
     """Simulated time the board has to arm before a run is declared failed."""
+    fog: Any = None
+    """The gyro the plant carries (`plant_sim.fog.FogParams`, e.g. one a rate-table run
+    measured: `bench.fog_config`); None: the model's defaults."""
 
 
 class AbortedError(Exception):
@@ -509,7 +512,8 @@ class _Bench:
         from protocols.board_messages import BoardState
 
         c, s = self.service.config, self.s
-        plant = Plant(PlantConfig(), disturbance(s.profile))
+        cfg = PlantConfig() if c.fog is None else PlantConfig(fog=c.fog)
+        plant = Plant(cfg, disturbance(s.profile))
         nav = NavEmulator(c.nav_hz) if c.nav_hz > 0 else None
         controller = s.controller or c.controller
         channel = f"bench-{c.bench_id}-{next(_channels)}-{self.run_.run_id}"

@@ -86,3 +86,21 @@ def test_errors_name_the_file_line_and_key(tmp_path, old, new, line, key, words)
 def test_a_missing_file_is_a_plan_error(tmp_path: Path) -> None:
     with pytest.raises(PlanError, match="cannot read"):
         load_plan(tmp_path / "nope.toml")
+
+
+def test_a_measured_gyro_is_named_and_checked_by_the_plan(tmp_path: Path) -> None:
+    from bench.fog_config import save_fog_config
+    from plant_sim.fog import FogParams
+
+    save_fog_config(tmp_path / "fog.json", FogParams.ideal())
+    text = GOOD.replace(
+        '[plan]\nname = "t"\n', '[plan]\nname = "t"\n\n[bench]\nfog_config = "fog.json"\n'
+    )
+    plan = load_plan(_write(tmp_path, text))
+    assert plan.fog_config == tmp_path / "fog.json"
+    (tmp_path / "fog.json").write_text('{"schema": "losbench.fog_config", "version": 1, '
+                                       '"params": {"filter_order": 5}}')  # fmt: skip
+    with pytest.raises(PlanError) as info:
+        load_plan(_write(tmp_path, text))
+    assert info.value.key == "bench.fog_config" and info.value.line == 5
+    assert "filter_order must be 1 or 2" in info.value.reason

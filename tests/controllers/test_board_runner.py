@@ -45,6 +45,14 @@ class MiniBench:
         self.commands: list = []
         self.seq = 0
         self.splitter = LineSplitter()
+        # load the codecs now: a first decode builds the CAN database (100+ ms), a stall of the
+        # gyro line that a board with a 30 ms gyro budget rightly faults on
+        arb, data = encode_any(
+            Heartbeat(0, ODriveError(0), AxisState.IDLE, ProcedureResult.SUCCESS, False)
+        )
+        decode_any_frame(can.Message(arbitration_id=arb, data=data, is_extended_id=False))
+        decode_any_frame(can.Message(arbitration_id=0x00C, data=bytes(8), is_extended_id=False))
+        encode_frame(FormatAFrame((0.0, 0.0, 0.0), (0, 0, -1.0)))
 
     def _send(self, msg) -> None:
         arb, data = encode_any(msg)
