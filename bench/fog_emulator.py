@@ -51,6 +51,7 @@ from __future__ import annotations
 import math
 import random
 import threading
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Protocol
@@ -151,6 +152,7 @@ class FogEmulatorCounters:
     config_changes: int = 0
     frames_dropped: int = 0
     frames_corrupted: int = 0
+    frames_bit_flipped: int = 0
     frames_frozen: int = 0
     """Frames sent with the previous frame's sequence (`freeze_sequence`)."""
     frames_stuck: int = 0
@@ -242,6 +244,12 @@ class FogEmulator:
         self._overlong_seen = port.counters.overlong_lines
         self._rng = random.Random(seed)
         self._lock = threading.RLock()
+        self._bit_flips = 0
+        self._scale_step = 0.0
+        self._bias_step = 0.0
+        self._noise_sigma = 0.0
+        self._delay_frames = 0
+        self._history: deque[list[float]] = deque()
 
     # ----------------------------------------------------------------------------- state
 
@@ -298,7 +306,8 @@ class FogEmulator:
     def _values(self, sample: SensorSample) -> tuple[Vec3, Vec3, int]:
         """Wire values of a sample: rotation (rad/s or rad), g, int16 temperature."""
         dt = 1.0 / self._rate_hz if self._rotation_format is RotationFormat.DELTA else 1.0
-        rx, ry, rz = (_f32_saturate(float(v) * dt) for v in sample.fog_rate_rad_s)
+        rates = self._signal_faults([float(v) for v in sample.fog_rate_rad_s])
+        rx, ry, rz = (_f32_saturate(v * dt) for v in rates)
         ax, ay, az = (_f32_saturate(mps2_to_g(float(v))) for v in sample.accel_mps2)
         temp = float(sample.temperature_c)
         if self._temperature_units is TemperatureUnits.FAHRENHEIT:
@@ -306,6 +315,24 @@ class FogEmulator:
         temp_int = round(temp) if math.isfinite(temp) else 0
         temp_int = min(32767, max(-32768, temp_int))
         return (rx, ry, rz), (ax, ay, az), temp_int
+
+    def _signal_faults(self, rates: list[float]) -> list[float]:
+        """The rate faults on the gyro's output [rad/s, sensor frame]: scale-factor step, bias
+        step, noise burst, then extra latency (whole frames)."""
+        if self._scale_step:
+            rates = [v * (1.0 + self._scale_step) for v in rates]
+        if self._bias_step:
+            rates = [v + self._bias_step for v in rates]
+        if self._noise_sigma:
+            g, sd = self._rng.gauss, self._noise_sigma
+            rates = [v + g(0.0, sd) for v in rates]
+        if self._delay_frames:
+            hist = self._history
+            if not hist:
+                hist.extend([rates] * self._delay_frames)
+            hist.append(rates)
+            rates = hist.popleft()
+        return rates
 
     def _produce(self, sample: SensorSample) -> int:
         """Make the next frame (sequence, status, values) and put it on the line, faults applied."""
@@ -349,6 +376,13 @@ class FogEmulator:
             temperature_units=self._temperature_units,
         )
         wire = encode_frame(frame)
+        if self._bit_flips:
+            self._bit_flips -= 1
+            c.frames_bit_flipped += 1
+            bit = self._rng.randrange(4 * 8, 32 * 8)  # a payload bit: the CRC no longer fits
+            wire = bytearray(wire)
+            wire[bit // 8] ^= 1 << (bit % 8)
+            wire = bytes(wire)
         if self._corrupt:
             self._corrupt -= 1
             c.frames_corrupted += 1
@@ -531,6 +565,33 @@ class FogEmulator:
             self._write(bytes(data))
             self.counters.garbage_bytes += n
             return n
+
+    def bit_flip_next(self, n: int) -> None:
+        """Flip one random payload bit (bytes 4–31) in each of the next `n` frames."""
+        with self._lock:
+            self._bit_flips += max(0, int(n))
+
+    def rate_faults(
+        self,
+        *,
+        bias_rad_s: float | None = None,
+        scale: float | None = None,
+        noise_rad_s: float | None = None,
+        delay_frames: int | None = None,
+    ) -> None:
+        """Set (or, with 0, clear) the signal faults: a bias step [rad/s] and a scale-factor
+        step (dimensionless, output × (1 + scale)) on every axis, white noise of that σ [rad/s],
+        extra latency of whole frames. None leaves a term as it is."""
+        with self._lock:
+            if bias_rad_s is not None:
+                self._bias_step = float(bias_rad_s)
+            if scale is not None:
+                self._scale_step = float(scale)
+            if noise_rad_s is not None:
+                self._noise_sigma = max(0.0, float(noise_rad_s))
+            if delay_frames is not None:
+                self._delay_frames = max(0, int(delay_frames))
+                self._history.clear()
 
     def clear_status(self, on: bool) -> None:
         """While on, frames carry status 0x00 (every axis invalid) and `?BIT` reports FAIL."""

@@ -121,6 +121,7 @@ class LockstepLoop(BoardWires):
         """One tick of the whole bench."""
         s = self.last
         t = s.t_s
+        self._release_delayed(t)
         self._send(self.drives.tick(t, s.encoder_angle_rad.tolist(), s.joint_rate_rad_s.tolist()))
         if self.nav is not None:
             self._send(self.nav.tick(s))

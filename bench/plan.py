@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bench.scenario import AXES, CLOCKS, FAULT_KINDS
+from bench.scenario import AXES, CLOCKS, FAULT_KINDS, ScenarioError, parse_fault
 from plant_sim.profiles import DISTURBANCES
 
 CASE_KINDS = ("step", "stabilization", "frequency_response", "fault_reaction")
@@ -214,6 +214,10 @@ def _case(i: int, raw: Any, lines: _Lines, path: Path) -> Case:
         f = params["fault"]
         if not isinstance(f, dict) or f.get("kind") not in FAULT_KINDS:
             raise err("fault", f"an inline table with kind = one of {', '.join(FAULT_KINDS)}")
+        try:
+            parse_fault("fault", f, params["duration_s"])
+        except ScenarioError as exc:
+            raise err(exc.key, exc.reason) from None
     limits_raw = raw.get("limits", {})
     if not isinstance(limits_raw, dict) or not limits_raw:
         raise err("limits", 'a case needs limits, e.g. { settling_time_s = "<= 0.1" }')

@@ -159,6 +159,7 @@ class RealtimeLoop(BoardWires):
                 st.overruns += 1
             s = self.last
             self._drain(s.t_s)
+            self._release_delayed(s.t_s)
             self._send(
                 self.drives.tick(s.t_s, s.encoder_angle_rad.tolist(), s.joint_rate_rad_s.tolist())
             )

@@ -18,25 +18,71 @@ CLOCKS = ("lockstep", "realtime")
 AXES = ("oa", "oe", "ie", "ia")
 MAX_DURATION_S = 3600.0
 
-FAULT_KINDS: dict[str, tuple[str, ...]] = {
-    "gyro.silence": (),
-    "gyro.drop": ("n",),
-    "gyro.corrupt": ("n",),
-    "gyro.garbage": ("nbytes",),
-    "gyro.stuck": (),
-    "gyro.freeze_sequence": (),
-    "gyro.clear_status": (),
-    "drive.error": ("axis",),
-    "drive.drop_encoder": ("axis",),
-    "drive.drop_heartbeat": ("axis",),
-    "drive.silence": (),
-    "nav.silence": (),
-    "can.drop_commands": (),
-}
-"""Fault kinds and their required parameters. Instant kinds (drop, corrupt, garbage, error)
-happen at `at_s`; the others hold from `at_s` for `duration_s` (to the end of the run if 0)."""
 
-INSTANT_FAULTS = frozenset({"gyro.drop", "gyro.corrupt", "gyro.garbage", "drive.error"})
+@dataclass(frozen=True)
+class FaultParam:
+    """A fault parameter: a number within [lo, hi] (whole if `integer`), in `unit`, or one of
+    `choices` (an axis name)."""
+
+    lo: float = 0.0
+    hi: float = 0.0
+    integer: bool = False
+    unit: str = ""
+    choices: tuple[str, ...] = ()
+
+
+_COUNT = FaultParam(1, 1_000_000, integer=True, unit="frames")
+_AXIS = FaultParam(choices=AXES)
+_DELAY = FaultParam(1, 1000, integer=True, unit="ms")
+
+FAULT_KINDS: dict[str, dict[str, FaultParam]] = {
+    # gyro line (the FOG emulator)
+    "gyro.silence": {},
+    "gyro.drop": {"n": _COUNT},
+    "gyro.corrupt": {"n": _COUNT},
+    "gyro.bit_flip": {"n": _COUNT},
+    "gyro.garbage": {"nbytes": FaultParam(1, 1_000_000, integer=True, unit="bytes")},
+    "gyro.stuck": {},
+    "gyro.freeze_sequence": {},
+    "gyro.clear_status": {},
+    "gyro.bias_step": {"bias_rad_s": FaultParam(-10.0, 10.0, unit="rad/s")},
+    "gyro.scale_step": {"scale_ppm": FaultParam(-1e6, 1e6, unit="ppm")},
+    "gyro.noise_burst": {"sigma_rad_s": FaultParam(0.0, 10.0, unit="rad/s")},
+    "gyro.latency": {"delay_ms": _DELAY},
+    # CAN (the drive emulators and the bus between)
+    "drive.error": {"axis": _AXIS},
+    "drive.idle": {"axis": _AXIS},
+    "drive.drop_encoder": {"axis": _AXIS},
+    "drive.drop_heartbeat": {"axis": _AXIS},
+    "drive.silence": {},
+    "nav.silence": {},
+    "can.drop_commands": {},
+    "can.delay_commands": {"delay_ms": _DELAY},
+    "can.bus_off": {},
+    # the plant
+    "plant.torque_loss": {"axis": _AXIS},
+    "plant.friction": {"axis": _AXIS, "factor": FaultParam(0.0, 100.0)},
+    "plant.imbalance": {"axis": _AXIS, "torque_nm": FaultParam(-100.0, 100.0, unit="N·m")},
+    "plant.base_shock": {
+        "about": FaultParam(choices=("roll", "pitch", "yaw")),
+        "rate_rad_s": FaultParam(-10.0, 10.0, unit="rad/s"),
+    },
+}
+"""Fault kinds and their parameters. Instant kinds (drop, corrupt, bit flips, garbage, a drive
+error or going idle, a base shock) happen at `at_s`; the others hold from `at_s` for
+`duration_s` (to the end of the run if 0)."""
+
+INSTANT_FAULTS = frozenset(
+    {
+        "gyro.drop",
+        "gyro.corrupt",
+        "gyro.bit_flip",
+        "gyro.garbage",
+        "drive.error",
+        "drive.idle",
+        "plant.base_shock",
+    }
+)
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 
@@ -121,13 +167,18 @@ def parse_fault(key: str, raw: Any, duration_s: float) -> Fault:
     at = _number(f"{key}.at_s", raw.get("at_s", 0.0), 0.0, duration_s)
     dur = _number(f"{key}.duration_s", raw.get("duration_s", 0.0), 0.0, MAX_DURATION_S)
     params: dict[str, Any] = {}
-    for p in FAULT_KINDS[kind]:
+    for p, spec in FAULT_KINDS[kind].items():
         if p not in raw:
             raise ScenarioError(f"{key}.{p}", f"required for {kind}")
         if p == "axis":
             params[p] = AXES.index(_choice(f"{key}.axis", raw[p], AXES))
+        elif spec.choices:
+            params[p] = _choice(f"{key}.{p}", raw[p], spec.choices)
         else:
-            params[p] = int(_number(f"{key}.{p}", raw[p], 1, 1_000_000))
+            v = _number(f"{key}.{p}", raw[p], spec.lo, spec.hi)
+            if spec.integer and v != int(v):
+                raise ScenarioError(f"{key}.{p}", f"must be a whole number of {spec.unit}")
+            params[p] = int(v) if spec.integer else v
     extra = set(raw) - {"kind", "at_s", "duration_s", *FAULT_KINDS[kind]}
     if extra:
         raise ScenarioError(f"{key}.{sorted(extra)[0]}", f"unknown key for {kind}")

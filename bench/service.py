@@ -362,11 +362,13 @@ class _Bench:
         self.t_mode: float | None = None
         self.los_cmd = (0.0, 0.0)
         self._next_cmd_t = 0.0
+        self._active_faults = 0
 
     # faults ---------------------------------------------------------------------------------
 
     def _apply(self, fault: Fault, on: bool, t: float) -> None:
-        fog, drives, nav = self.loop.fog, self.loop.drives, self.loop.nav
+        loop = self.loop
+        fog, drives, nav, plant = loop.fog, loop.drives, loop.nav, loop.plant
         k, p = fault.kind, fault.params
         if k == "gyro.silence":
             fog.silence(on)
@@ -380,12 +382,25 @@ class _Bench:
             fog.drop_next(p["n"])
         elif k == "gyro.corrupt" and on:
             fog.corrupt_next(p["n"])
+        elif k == "gyro.bit_flip" and on:
+            fog.bit_flip_next(p["n"])
         elif k == "gyro.garbage" and on:
             fog.garbage(p["nbytes"])
+        elif k == "gyro.bias_step":
+            fog.rate_faults(bias_rad_s=p["bias_rad_s"] if on else 0.0)
+        elif k == "gyro.scale_step":
+            fog.rate_faults(scale=p["scale_ppm"] * 1e-6 if on else 0.0)
+        elif k == "gyro.noise_burst":
+            fog.rate_faults(noise_rad_s=p["sigma_rad_s"] if on else 0.0)
+        elif k == "gyro.latency":
+            frames = max(1, round(p["delay_ms"] * 1e-3 * fog.settings.rate_hz))
+            fog.rate_faults(delay_frames=frames if on else 0)
         elif k == "drive.error" and on:
             from protocols.odrive_enums import ODriveError
 
             drives.inject_error(p["axis"], ODriveError.DRV_FAULT)
+        elif k == "drive.idle" and on:
+            drives.go_idle(p["axis"])
         elif k == "drive.drop_encoder":
             drives.drop_encoder(p["axis"], on)
         elif k == "drive.drop_heartbeat":
@@ -395,7 +410,24 @@ class _Bench:
         elif k == "nav.silence" and nav is not None:
             nav.silence(on)
         elif k == "can.drop_commands":
-            self.loop.drop_commands = on
+            loop.drop_commands = on
+        elif k == "can.delay_commands":
+            loop.command_delay_s = p["delay_ms"] * 1e-3 if on else 0.0
+        elif k == "can.bus_off":
+            loop.bus_off = on
+            drives.silence(on)
+            if nav is not None:
+                nav.silence(on)
+        elif k == "plant.torque_loss":
+            plant.set_torque_scale(p["axis"], 0.0 if on else 1.0)
+        elif k == "plant.friction":
+            plant.set_friction_scale(p["axis"], p["factor"] if on else 1.0)
+        elif k == "plant.imbalance":
+            plant.set_joint_torque(p["axis"], p["torque_nm"] if on else 0.0)
+        elif k == "plant.base_shock" and on:
+            plant.kick_base(p["about"], p["rate_rad_s"])
+        if not fault.instant:
+            self._active_faults += 1 if on else -1
         kind = "fault.start" if on else "fault.end"
         data = {"fault": k, **{a: (AXES[v] if a == "axis" else v) for a, v in p.items()}}
         self.rec.event(
@@ -438,6 +470,7 @@ class _Bench:
         if hasattr(loop.stats, "overruns"):
             out["overruns"] = loop.stats.overruns
         out["board_commands_dropped"] = loop.commands_dropped
+        out["board_commands_delayed"] = loop.commands_delayed
         out["drive_watchdog_trips"] = sum(n.counters.watchdog_trips for n in loop.drives.nodes)
         return out
 
@@ -470,6 +503,7 @@ class _Bench:
         self._sweep(tk.t_s)
         sample = tick_sample(tk, loop.drives.torques, loop.drives.states)
         sample["los.cmd_pitch"], sample["los.cmd_yaw"] = self.los_cmd
+        sample["fault.active"] = float(self._active_faults)
         self.pub.add(tk.t_s, sample)
         if self.t_mode is not None:
             self.los.append((tk.los_pitch_rad, tk.los_yaw_rad))

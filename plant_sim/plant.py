@@ -196,7 +196,42 @@ class Plant:
         )
         """Earth rate in the world frame (x north, y west, z up), or None."""
         self._encoder = cfg.encoder
+        self._torque_scale: np.ndarray | None = None
+        self._base_dof = {
+            n: int(m.jnt_dofadr[m.joint(f"base_{n}").id]) for n in ("roll", "pitch", "yaw")
+        }
+        self._friction0 = (self._fc.copy(), self._fs.copy())
         self.reset()
+
+    # --- faults (the bench's plant faults; each holds until changed) ---------------------------
+
+    def set_torque_scale(self, joint: int, scale: float) -> None:
+        """Scale the torque reaching `joint` (0 OA … 3 IA): 0 is a lost motor or an open phase,
+        1 is healthy."""
+        ts = np.ones(N_JOINTS) if self._torque_scale is None else self._torque_scale
+        ts[joint] = float(scale)
+        self._torque_scale = None if np.all(ts == 1.0) else ts
+
+    def set_friction_scale(self, joint: int, factor: float) -> None:
+        """Coulomb and static friction of `joint` × `factor` (a dry bearing, a cable snag)."""
+        fc0, fs0 = self._friction0
+        self._fc[joint], self._fs[joint] = fc0[joint] * factor, fs0[joint] * factor
+        self._dfs = self._fs - self._fc
+        self._fc_l, self._dfs_l = self._fc.tolist(), self._dfs.tolist()
+        if not self.config.stribeck:
+            self.model.dof_frictionloss[self._jd] = self._fs
+        else:
+            self._update_friction()
+
+    def set_joint_torque(self, joint: int, torque_nm: float) -> None:
+        """A constant external torque on `joint` [N·m] (a payload imbalance about its axis, as
+        a gravity torque at the operating pose), on top of the motor's."""
+        self.data.qfrc_applied[self._jd.start + joint] = float(torque_nm)
+
+    def kick_base(self, about: str, rate_rad_s: float) -> None:
+        """A shock: the base's angular rate about its `about` axis (roll, pitch, yaw) jumps by
+        `rate_rad_s` [rad/s] now; the platform's servo then brings it back to its profile."""
+        self.data.qvel[self._base_dof[about]] += float(rate_rad_s)
 
     # --- run control ---------------------------------------------------------------------------
 
@@ -248,6 +283,8 @@ class Plant:
         """
         m, d = self.model, self.data
         self._motor_ctrl[:] = torque_cmd_nm
+        if self._torque_scale is not None:
+            self._motor_ctrl *= self._torque_scale
         gyro, rate_sum, base_ctrl = self._gyro_view, self._rate_sum, self._base_ctrl_view
         rate_sum[:] = 0.0
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
