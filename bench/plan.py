@@ -42,7 +42,14 @@ MEASUREMENTS: dict[str, tuple[str, ...]] = {
         "rejection_yaw_db",
     ),
     "frequency_response": ("bandwidth_hz", "peak_db", "phase_margin_deg", "gain_margin_db"),
-    "fault_reaction": ("torques_zero_ms", "drives_idle_ms", "los_max_urad_during"),
+    "fault_reaction": (
+        "torques_zero_ms",
+        "drives_idle_ms",
+        "fault_reported_ms",
+        "board_faulted",
+        "recovered_ms",
+        "los_max_urad_during",
+    ),
 }
 """What each kind of case measures (the names limits may use); units are in the names."""
 
@@ -53,7 +60,11 @@ _OPS: dict[str, Callable[[float, float], bool]] = {
     ">": operator.gt,
     "==": operator.eq,
 }
-_LIMIT_RE = re.compile(r"^\s*(<=|>=|==|<|>)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
+_LIMIT_RE = re.compile(
+    r"\s*(<=|>=|==|<|>)\s*([-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)\s*", re.ASCII
+)
+"""An operator and a number. Matched with fullmatch; unambiguous, so that a long run of digits
+costs linear time (`\\d+\\.?\\d*` took 0.5 s for 4000 digits, quadratic)."""
 
 
 class PlanError(ValueError):
@@ -139,10 +150,13 @@ def _limit(text: Any, name: str, kind: str, err: Callable[[str, str], PlanError]
         raise err(key, f"{kind} cases measure {', '.join(MEASUREMENTS[kind])}; not {name!r}")
     if isinstance(text, bool) or not isinstance(text, str):
         raise err(key, f'a limit is a string like "<= 0.1", got {text!r}')
-    m = _LIMIT_RE.match(text)
+    m = _LIMIT_RE.fullmatch(text)
     if not m:
         raise err(key, f"cannot read {text!r}: want an operator (<=, <, >=, >, ==) and a number")
-    return Limit(name, m.group(1), float(m.group(2)))
+    value = float(m.group(2))
+    if not math.isfinite(value):  # "< 1e999" would pass everything
+        raise err(key, f"{text!r}: the number is out of the float range")
+    return Limit(name, m.group(1), value)
 
 
 def _num(v: Any, key: str, err, lo: float = -math.inf, hi: float = math.inf) -> float:
@@ -163,8 +177,9 @@ _CASE_KEYS: dict[str, dict[str, Any]] = {
         "f1_hz": 40.0,
         "duration_s": 8.0,
     },
-    "fault_reaction": {"profile": "still", "fault": None, "duration_s": 1.0},
+    "fault_reaction": {"profile": "still", "fault": None, "duration_s": 1.0, "rearm_at_s": ()},
 }
+"""Each kind's keys with their defaults: None is required, () is optional with no value."""
 
 
 def _case(i: int, raw: Any, lines: _Lines, path: Path) -> Case:
@@ -184,7 +199,7 @@ def _case(i: int, raw: Any, lines: _Lines, path: Path) -> Case:
     for key, default in _CASE_KEYS[kind].items():
         if key not in raw and default is None:
             raise err(key, f"required for a {kind} case")
-        params[key] = raw.get(key, default)
+        params[key] = raw.get(key, None if default == () else default)
     if kind == "step":
         if params["axis"] not in AXES:
             raise err("axis", f"must be one of {', '.join(AXES)}; got {params['axis']!r}")
@@ -199,7 +214,9 @@ def _case(i: int, raw: Any, lines: _Lines, path: Path) -> Case:
         params["f1_hz"] = _num(params["f1_hz"], "f1_hz", err, 0.01, 125)
         if not params["f1_hz"] > params["f0_hz"]:
             raise err("f1_hz", "must be above f0_hz")
-    if "profile" in params and params["profile"] not in DISTURBANCES:
+    if "profile" in params and (
+        not isinstance(params["profile"], str) or params["profile"] not in DISTURBANCES
+    ):
         raise err(
             "profile",
             f"must be one of {', '.join(sorted(DISTURBANCES))}; got {params['profile']!r}",
@@ -212,18 +229,26 @@ def _case(i: int, raw: Any, lines: _Lines, path: Path) -> Case:
             raise err("window_s", "the window ends after the case's duration_s")
     if kind == "fault_reaction":
         f = params["fault"]
-        if not isinstance(f, dict) or f.get("kind") not in FAULT_KINDS:
+        if (
+            not isinstance(f, dict)
+            or not isinstance(f.get("kind"), str)
+            or f["kind"] not in FAULT_KINDS
+        ):
             raise err("fault", f"an inline table with kind = one of {', '.join(FAULT_KINDS)}")
         try:
             parse_fault("fault", f, params["duration_s"])
         except ScenarioError as exc:
             raise err(exc.key, exc.reason) from None
+        if params["rearm_at_s"] is not None:
+            params["rearm_at_s"] = _num(
+                params["rearm_at_s"], "rearm_at_s", err, 0.0, params["duration_s"]
+            )
     limits_raw = raw.get("limits", {})
     if not isinstance(limits_raw, dict) or not limits_raw:
         raise err("limits", 'a case needs limits, e.g. { settling_time_s = "<= 0.1" }')
     limits = tuple(_limit(v, k, kind, err) for k, v in limits_raw.items())
     name = raw.get("name", f"{kind}-{i}")
-    if not isinstance(name, str) or not re.match(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$", name):
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}", name):
         raise err("name", f"1–64 letters, digits, . _ -; got {name!r}")
     return Case(name, kind, params, limits, lines.of("kind", case=i))
 
@@ -235,11 +260,15 @@ def load_plan(path: str | Path) -> Plan:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise PlanError(path, None, "file", f"cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise PlanError(path, None, "file", f"not UTF-8 text: {exc.reason}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+)", str(exc))
         raise PlanError(path, int(m.group(1)) if m else None, "toml", str(exc)) from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise PlanError(path, None, "toml", "arrays or tables nested too deeply") from None
     lines = _Lines(text)
     known = {"plan", "bench", "board", "cases"}
     for key in data:
@@ -247,6 +276,9 @@ def load_plan(path: str | Path) -> Plan:
             raise PlanError(
                 path, lines.of(key), key, f"unknown table (known: {', '.join(sorted(known))})"
             )
+    for table in ("plan", "bench", "board"):
+        if not isinstance(data.get(table, {}), dict):
+            raise PlanError(path, lines.of(table), table, f"must be a table ([{table}])")
     plan = data.get("plan", {})
     bench = data.get("bench", {})
     board = data.get("board", {})
@@ -274,7 +306,15 @@ def load_plan(path: str | Path) -> Plan:
     clock = board_choice("clock", "lockstep", CLOCKS)
     controller = board_choice("controller", "stabilizer", CONTROLLERS)
     variant = board_choice("variant", "none", VARIANTS)
-    comparisons = tuple(board.get("compare_with", ()))
+    comparisons = board.get("compare_with", [])
+    if not isinstance(comparisons, list):
+        raise PlanError(
+            path,
+            lines.of("compare_with", table="board"),
+            "board.compare_with",
+            f"a list of controllers, got {comparisons!r}",
+        )
+    comparisons = tuple(comparisons)
     for c in comparisons:
         if c not in CONTROLLERS:
             raise PlanError(

@@ -138,13 +138,20 @@ def scenario_for(case: Case, controller: str, clock: str, variant: str = "none")
             "los_sweep": sweep,
         }
     fault = dict(p["fault"])
-    return {
+    out = {
         **base,
         "profile": p["profile"],
         "mode": "hold",
         "duration_s": p["duration_s"],
         "faults": [fault],
     }
+    if p.get("rearm_at_s") is not None:
+        out["rearm_at_s"] = p["rearm_at_s"]
+    return out
+
+
+FAULT_STATE, RUNNING_STATE = 4.0, 3.0
+"""`board.state` values (protocols.board_messages.BoardState FAULT, RUNNING)."""
 
 
 def measure(
@@ -194,9 +201,21 @@ def measure(
     zero = after & np.all(tq == 0.0, axis=1)
     idle = after & np.all(st == 1.0, axis=1)
     los = np.maximum(np.abs(cols["los.err_pitch"]), np.abs(cols["los.err_yaw"]))
+    state = cols.get("board.state", np.full(len(t), np.nan))
+    faulted = after & (state == FAULT_STATE)
+    recovered = math.nan
+    if p.get("rearm_at_s") is not None:
+        t_rearm = t_mode + float(p["rearm_at_s"])
+        back = (t >= t_rearm) & (state == RUNNING_STATE) & np.all(st == 8.0, axis=1)
+        recovered = (float(t[np.argmax(back)]) - t_rearm) * 1e3 if back.any() else math.inf
     return {
         "torques_zero_ms": (float(t[np.argmax(zero)]) - t_fault) * 1e3 if zero.any() else math.inf,
         "drives_idle_ms": (float(t[np.argmax(idle)]) - t_fault) * 1e3 if idle.any() else math.inf,
+        "fault_reported_ms": (
+            (float(t[np.argmax(faulted)]) - t_fault) * 1e3 if faulted.any() else math.inf
+        ),
+        "board_faulted": float(faulted.any()),
+        "recovered_ms": recovered,
         "los_max_urad_during": float(np.max(los[after])) * 1e6 if after.any() else math.nan,
     }
 

@@ -126,6 +126,9 @@ class Scenario:
     judges the run from its telemetry needs every sample from the first tick."""
     sweep: Sweep | None = None
     """A logarithmic sine sweep of the LOS command (mode follow), for frequency responses."""
+    rearm_at_s: float | None = None
+    """Send Board_Control REARM this long after the mode command: how a test engineer brings a
+    board back after a fault, to time its recovery."""
 
 
 @dataclass(frozen=True)
@@ -145,12 +148,27 @@ class Sweep:
         return self.amplitude_rad * math.sin(phase)
 
 
+def _finite(value: Any) -> bool:
+    """`value` is a finite int or float (a JSON integer has no size limit: 10**400 is not)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def _number(key: str, value: Any, lo: float = -math.inf, hi: float = math.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ScenarioError(key, f"must be a finite number, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int | float) or not _finite(value):
+        raise ScenarioError(key, f"must be a finite number, got {_short(value)}")
     if not lo <= value <= hi:
         raise ScenarioError(key, f"must be within [{lo:g}, {hi:g}], got {value!r}")
     return float(value)
+
+
+def _short(value: Any) -> str:
+    """repr of `value`, an integer too long to print named by its size instead."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 64:
+        return f"a {value.bit_length()}-bit integer"
+    return repr(value)
 
 
 def _choice(key: str, value: Any, choices: tuple[str, ...] | list[str]) -> str:
@@ -201,6 +219,7 @@ _KEYS = frozenset(
         "client",
         "los_sweep",
         "wait_for_telemetry_s",
+        "rearm_at_s",
     }
 )
 
@@ -256,10 +275,10 @@ def parse_scenario(
         raise ScenarioError("faults", f"must be a list of faults, got {raw_faults!r}")
     faults = tuple(parse_fault(f"faults[{i}]", f, duration) for i, f in enumerate(raw_faults))
     name = params.get("name", f"{mode}-{profile}")
-    if not isinstance(name, str) or not _NAME_RE.match(name):
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):  # match() lets "x\n" by
         raise ScenarioError("name", f"1–64 letters, digits, . _ -; got {name!r}")
     client = params.get("client", "anonymous")
-    if not isinstance(client, str) or not _NAME_RE.match(client):
+    if not isinstance(client, str) or not _NAME_RE.fullmatch(client):
         raise ScenarioError("client", f"1–64 letters, digits, . _ -; got {client!r}")
     sweep = None
     if "los_sweep" in params:
@@ -267,6 +286,9 @@ def parse_scenario(
             raise ScenarioError("los_sweep", "needs mode follow (the board follows a LOS command)")
         sweep = _sweep(params["los_sweep"])
     wait = _number("wait_for_telemetry_s", params.get("wait_for_telemetry_s", 0.0), 0.0, 60.0)
+    rearm = params.get("rearm_at_s")
+    if rearm is not None:
+        rearm = _number("rearm_at_s", rearm, 0.0, duration)
     return Scenario(
         name,
         profile,
@@ -282,4 +304,5 @@ def parse_scenario(
         client,
         wait,
         sweep,
+        rearm,
     )

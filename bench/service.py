@@ -363,6 +363,7 @@ class _Bench:
         self.los_cmd = (0.0, 0.0)
         self._next_cmd_t = 0.0
         self._active_faults = 0
+        self._rearmed = False
 
     # faults ---------------------------------------------------------------------------------
 
@@ -474,6 +475,17 @@ class _Bench:
         out["drive_watchdog_trips"] = sum(n.counters.watchdog_trips for n in loop.drives.nodes)
         return out
 
+    def _rearm(self, t: float) -> None:
+        """Board_Control REARM at the scenario's `rearm_at_s`, once."""
+        from protocols.board_messages import BoardControl, ControlAction
+
+        at = self.s.rearm_at_s
+        if at is None or self.t_mode is None or self._rearmed or t < self.t_mode + at - 1e-9:
+            return
+        self._rearmed = True
+        self._send(BoardControl(ControlAction.REARM))
+        self.rec.event(self.service.event("board.rearm", t, "Board_Control REARM sent"), t)
+
     def _sweep(self, t: float) -> None:
         """The LOS command of a sweep, sent at its rate (Board_Los_Command over CAN)."""
         from protocols.board_messages import BoardLosCommand
@@ -501,9 +513,14 @@ class _Bench:
         if loop.stats.ticks % 100 == 0:
             run.links = self._links()
         self._sweep(tk.t_s)
+        self._rearm(tk.t_s)
         sample = tick_sample(tk, loop.drives.torques, loop.drives.states)
         sample["los.cmd_pitch"], sample["los.cmd_yaw"] = self.los_cmd
         sample["fault.active"] = float(self._active_faults)
+        st = loop.stats.last_status
+        if st is not None:
+            sample["board.state"] = float(int(st.state))
+            sample["board.faults"] = float(int(st.faults))
         self.pub.add(tk.t_s, sample)
         if self.t_mode is not None:
             self.los.append((tk.los_pitch_rad, tk.los_yaw_rad))

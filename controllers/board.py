@@ -405,7 +405,13 @@ class BoardFirmware:
             return out
         if self.state is BoardState.ARMING:
             out.extend(self.poll(t))
-            return out
+            if self.state is BoardState.ARMING:
+                if not self._silent:
+                    # zero torque every frame while the drives come up: their watchdogs start
+                    # on entering closed loop and would trip before a slow heartbeat shows them
+                    # armed
+                    out.can.extend(SetInputTorque(node, 0.0) for node in range(N_AXES))
+                return out
         if self.state is not BoardState.RUNNING or self._silent:
             return out
         if not valid:

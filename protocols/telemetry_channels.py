@@ -172,6 +172,8 @@ _define("ratetable.bytes_skipped", "1", Frame.NONE, "rate-table mode: bytes in n
 _define("ratetable.status", "1", Frame.NONE, "rate-table mode: KVH status byte of the frame")
 _define("ratetable.temperature", "°C", Frame.NONE, "rate-table mode: gyro temperature field")
 
+_define("board.state", "1", Frame.NONE, "board state in its last Board_Status on CAN (3 running)")
+_define("board.faults", "1", Frame.NONE, "board fault bits in its last Board_Status on CAN")
 _define("fault.active", "1", Frame.NONE, "scripted faults holding at this tick (events mark each)")
 
 _define("bench.cycle_jitter", "s", Frame.NONE, "bench tick start minus its deadline")
