@@ -128,8 +128,12 @@ class LockstepLoop(BoardWires):
         self.fog.service()
         armed = all(st is AxisState.CLOSED_LOOP_CONTROL for st in self.drives.states)
         t0 = self.clock()
+        fc = self.fog.counters
+        spoiled = fc.frames_corrupted + fc.frames_bit_flipped
         sent = self.fog.emit(s)
-        want = armed and sent > 0 and self._board_controls
+        # a frame the bench spoiled on purpose is one the board rightly does not act on
+        spoiled = fc.frames_corrupted + fc.frames_bit_flipped > spoiled
+        want = armed and sent > 0 and self._board_controls and not spoiled
         ok = self._receive(t, t0 + (self.board_wait_s if want else self.idle_wait_s), want)
         self.stats.wait_s.append(self.clock() - t0)
         if want and not ok:

@@ -59,6 +59,7 @@ FAULT_KINDS: dict[str, dict[str, FaultParam]] = {
     "can.drop_commands": {},
     "can.delay_commands": {"delay_ms": _DELAY},
     "can.bus_off": {},
+    "can.junk": {"rate_hz": FaultParam(1.0, 10_000.0, unit="1/s")},
     # the plant
     "plant.torque_loss": {"axis": _AXIS},
     "plant.friction": {"axis": _AXIS, "factor": FaultParam(0.0, 100.0)},

@@ -419,6 +419,8 @@ class _Bench:
             drives.silence(on)
             if nav is not None:
                 nav.silence(on)
+        elif k == "can.junk":
+            loop.junk_hz = p["rate_hz"] if on else 0.0
         elif k == "plant.torque_loss":
             plant.set_torque_scale(p["axis"], 0.0 if on else 1.0)
         elif k == "plant.friction":
@@ -472,6 +474,8 @@ class _Bench:
             out["overruns"] = loop.stats.overruns
         out["board_commands_dropped"] = loop.commands_dropped
         out["board_commands_delayed"] = loop.commands_delayed
+        out["can_junk_frames"] = loop.junk_frames
+        out["can_bad_frames"] = sum(loop.decode_counters.errors.values())
         out["drive_watchdog_trips"] = sum(n.counters.watchdog_trips for n in loop.drives.nodes)
         return out
 
