@@ -274,6 +274,12 @@ def run_ratetable(args: argparse.Namespace) -> int:
         if session is not None:
             session.close()
     _print_counters(counters, args.data_rate)
+    if reader.link_error is not None:
+        print(
+            f"bench: the gyro line went away after {reader.t_s:.3f} s ({reader.link_error}); "
+            f"what came before is in {out}/record.mcap",
+            file=sys.stderr,
+        )
     if args.no_analysis or reader.frames == 0:
         return 0 if reader.frames else 1
     return _characterize(reader.data(), table, args, out, counters)

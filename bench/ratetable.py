@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import serial
 
 from drivers.fog_port import GyroPort
 from drivers.serial_link import SerialLike, read_available
@@ -128,6 +129,8 @@ class RateTableReader:
         self.started = time.monotonic()
         self.replies: list[str] = []
         self._pending = b""
+        self.link_error: str | None = None
+        """Why the line is gone (the port closed under the reader), once it is."""
 
     # ----------------------------------------------------------------------------- set-up
 
@@ -194,7 +197,11 @@ class RateTableReader:
     def poll(self, timeout_s: float = 0.01) -> int:
         """Read what has arrived (waiting up to `timeout_s` for the first byte), decode, take
         every good frame; returns how many."""
-        data = read_available(self.link, timeout_s)
+        try:
+            data = read_available(self.link, timeout_s)
+        except (OSError, ValueError, serial.SerialException) as exc:  # the port closed
+            self.link_error = f"{type(exc).__name__}: {exc}"
+            return 0
         if self._pending:
             data, self._pending = self._pending + data, b""
         if not data:
@@ -280,7 +287,7 @@ class RateTableReader:
         """Poll until `duration_s` of frame clock has passed, `should_stop()`, or the line has
         been silent for `idle_timeout_s` after the first frame."""
         last_data = time.monotonic()
-        while not should_stop():
+        while not should_stop() and self.link_error is None:
             got = self.poll(0.01)
             now = time.monotonic()
             if got:

@@ -21,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import serial
 
 from bench.fog_emulator import FogEmulator, FogSample
 from drivers.fog_port import FogPort
@@ -140,6 +141,8 @@ class EmulatedRateTable:
         self.frames = 0
         """Frame slots clocked since the start (each sends one frame unless faulted/silent)."""
         self.profile_time_s = 0.0
+        self.line_error: str | None = None
+        """Why the unit stopped: its port closed under it (None while it streams)."""
 
     def _fog_rates(self, k: int) -> np.ndarray:
         """FOG output for the model's k-th sample (computed a block at a time)."""
@@ -205,7 +208,12 @@ class EmulatedRateTable:
         k, slot, base, next_report = 0, 0, start, 1
         configuring = False
         while not should_stop():
-            if self.emulator.service() and self.emulator.settings.rate_hz != self._rate:
+            try:
+                serviced = self.emulator.service()
+            except (OSError, serial.SerialException) as exc:
+                self.line_error = f"{type(exc).__name__}: {exc}"
+                break
+            if serviced and self.emulator.settings.rate_hz != self._rate:
                 k = self._follow_rate(k)
                 base, slot = time.monotonic(), 0
             if self.emulator.settings.config_mode:
@@ -223,7 +231,11 @@ class EmulatedRateTable:
             self.profile_time_s = self._t0_s + (k + 1) / self._rate
             if self.profile_time_s > end + 1e-9:
                 break
-            self._slot(k)
+            try:
+                self._slot(k)
+            except (OSError, serial.SerialException) as exc:  # the cable is gone
+                self.line_error = f"{type(exc).__name__}: {exc}"
+                break
             k += 1
             slot += 1
             if on_second is not None and now - start >= next_report:
