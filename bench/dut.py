@@ -15,6 +15,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -219,22 +220,69 @@ def lockstep_with_board(
             bus,
             nav=nav,
         )
-        board = start_board_thread(
-            pty.board_path,
-            f"virtual:{channel}",
-            variant=variant,
-            clock=lambda: loop.last.t_s,
-            start=threaded,
-            **board_kw,
-        )
-        if not threaded:
-            loop.board_pump = board.pump
+        def make() -> BoardRunner:
+            return start_board_thread(
+                pty.board_path,
+                f"virtual:{channel}",
+                variant=variant,
+                clock=lambda: loop.last.t_s,
+                start=threaded,
+                **board_kw,
+            )
+
+        board = SwitchedBoard(make, loop, threaded)
         try:
-            yield loop, board
+            yield loop, board  # type: ignore[misc]
         finally:
-            board.stop()
-            board.bus.shutdown()
+            board.shut_down()
             bus.shutdown()
+
+
+class SwitchedBoard:
+    """The in-process board behind a power switch (the `board.power_off` fault): off, it reads
+    and sends nothing, and its wires are let go; on again, a fresh firmware boots on the same
+    wires and configures the gyro and arms the drives as at power-up. Everything else is the
+    running `BoardRunner`'s (`firmware`, `stats`, `pump`...)."""
+
+    def __init__(self, make: Callable[[], BoardRunner], loop: Any, threaded: bool) -> None:
+        self._make, self._loop, self._threaded = make, loop, threaded
+        self.runner = make()
+        self.powered = True
+        self.power_cycles = 0
+        self._attach()
+
+    def _attach(self) -> None:
+        if not self._threaded:
+            self._loop.board_pump = self.runner.pump
+
+    def power(self, on: bool) -> None:
+        if on == self.powered:
+            return
+        self.powered = on
+        if not on:
+            self._stop_runner()
+            self._loop.board_pump = _dead_board
+            return
+        self.power_cycles += 1
+        self.runner = self._make()
+        self._attach()
+
+    def _stop_runner(self) -> None:
+        self.runner.stop()
+        self.runner.bus.shutdown()
+        self.runner.serial.close()
+
+    def shut_down(self) -> None:
+        if self.powered:
+            self._stop_runner()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.runner, name)
+
+
+def _dead_board(wait_s: float) -> None:
+    """The pump of a board with no power: time passes, nothing happens."""
+    time.sleep(max(0.0, wait_s))
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -56,6 +56,7 @@ FAULT_KINDS: dict[str, dict[str, FaultParam]] = {
     "drive.drop_heartbeat": {"axis": _AXIS},
     "drive.silence": {},
     "nav.silence": {},
+    "board.power_off": {},
     "can.drop_commands": {},
     "can.delay_commands": {"delay_ms": _DELAY},
     "can.bus_off": {},
@@ -275,6 +276,13 @@ def parse_scenario(
     if not isinstance(raw_faults, list):
         raise ScenarioError("faults", f"must be a list of faults, got {raw_faults!r}")
     faults = tuple(parse_fault(f"faults[{i}]", f, duration) for i, f in enumerate(raw_faults))
+    for i, f in enumerate(faults):
+        if f.kind == "board.power_off" and clock != "lockstep":
+            raise ScenarioError(
+                f"faults[{i}].kind",
+                "board.power_off needs the in-process board (clock lockstep); a real board's "
+                "power is not the bench's to switch",
+            )
     name = params.get("name", f"{mode}-{profile}")
     if not isinstance(name, str) or not _NAME_RE.fullmatch(name):  # match() lets "x\n" by
         raise ScenarioError("name", f"1–64 letters, digits, . _ -; got {name!r}")

@@ -364,6 +364,8 @@ class _Bench:
         self._next_cmd_t = 0.0
         self._active_faults = 0
         self._rearmed = False
+        self._recommand = False
+        self.board: Any = None
 
     # faults ---------------------------------------------------------------------------------
 
@@ -419,6 +421,9 @@ class _Bench:
             drives.silence(on)
             if nav is not None:
                 nav.silence(on)
+        elif k == "board.power_off":
+            self.board.power(not on)
+            self._recommand = not on
         elif k == "can.junk":
             loop.junk_hz = p["rate_hz"] if on else 0.0
         elif k == "plant.torque_loss":
@@ -518,6 +523,13 @@ class _Bench:
             run.links = self._links()
         self._sweep(tk.t_s)
         self._rearm(tk.t_s)
+        if self._recommand and self.board.firmware.state.name == "RUNNING":
+            self._recommand = False
+            self._send_mode()
+            self.rec.event(
+                self.service.event("board.rebooted", tk.t_s, "board back: mode sent again"),
+                tk.t_s,
+            )
         sample = tick_sample(tk, loop.drives.torques, loop.drives.states)
         sample["los.cmd_pitch"], sample["los.cmd_yaw"] = self.los_cmd
         sample["fault.active"] = float(self._active_faults)
@@ -557,6 +569,12 @@ class _Bench:
         self.t_mode = self.loop.last.t_s
         self._next_cmd_t = self.t_mode
 
+    def _send_mode(self) -> None:
+        """The mode command again (a rebooted board starts idle), keeping the run's clock."""
+        t_mode, next_cmd = self.t_mode, self._next_cmd_t
+        self._command_mode()
+        self.t_mode, self._next_cmd_t = t_mode, next_cmd
+
     def _frame(self, direction: str, arb: int, data: bytes, msg: object) -> None:
         self.rec.can_frame(direction, arb, data, self.run_.sim_time, decoded=type(msg).__name__)
 
@@ -579,7 +597,7 @@ class _Bench:
                 loop,
                 board,
             ):
-                self.loop = loop
+                self.loop, self.board = loop, board
                 loop.frame_tap = self._frame
                 loop.fog.port.tap = lambda d, b: self.rec.serial(d, b, self.run_.sim_time)
                 armed = self._warm_up(lambda: board.firmware.state is BoardState.RUNNING)
@@ -595,6 +613,7 @@ class _Bench:
                         f.name for f in type(board.firmware.faults) if f & board.firmware.faults
                     ],
                     "armed": armed,
+                    "board_power_cycles": board.power_cycles,
                 }
         else:
             out = self._realtime(plant, nav, controller, channel)

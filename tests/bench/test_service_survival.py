@@ -131,3 +131,27 @@ def test_the_benchs_own_port_closing_under_the_reader_is_reported_not_raised() -
     gyro.close()
     assert reader.link_error is not None and reader.frames > 800
     assert len(reader.data().t) == reader.frames
+
+
+def test_the_board_losing_power_and_coming_back(served) -> None:
+    """Off, the board says nothing and the drives' watchdogs idle them; on again, it boots,
+    sets the gyro up, arms the drives, and the bench sends it its mode again."""
+    _, (a, _) = served
+    rep = a.run(
+        profile="still",
+        duration_s=2.5,
+        client="alice",
+        faults=[{"kind": "board.power_off", "at_s": 0.3, "duration_s": 0.4}],
+    )
+    assert rep.ok, rep.message
+    res = a.wait_result(rep.data["run_id"])
+    assert res["outcome"] == "completed", res
+    assert res["board_power_cycles"] == 1 and res["board_state"] == "RUNNING"
+    assert res["links"]["drive_watchdog_trips"] == 4
+    kinds = [e["kind"] for e in read_record(res["record"]).messages["/events"]]
+    assert kinds.index("fault.start") < kinds.index("fault.end") < kinds.index("board.rebooted")
+    refused = a.run(
+        profile="still", clock="realtime",
+        faults=[{"kind": "board.power_off", "at_s": 0.3, "duration_s": 0.4}],
+    )  # fmt: skip
+    assert not refused.ok and "in-process board" in refused.message
