@@ -58,6 +58,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--no-compare", action="store_true", help="skip the plan's comparison controllers"
     )
+    p.add_argument(
+        "--zenoh-config",
+        metavar="FILE",
+        default=None,
+        help='a plan with target = "zenoh": reach the bench with this Zenoh config (a lab '
+        "bench with TLS or a login and access control: deploy/zenoh/operator*.json5)",
+    )
     p.set_defaults(func=run_plan_cli)
 
 
@@ -139,7 +146,7 @@ def run_plan_cli(args: argparse.Namespace) -> int:
     if args.jobs > 1 and plan.target != "local":
         raise CliError("--jobs > 1 needs local benches (the plan's bench.target is zenoh)")
     results: list[Any] = [None] * len(jobs)
-    with _Benches(plan, out, min(args.jobs, len(jobs))) as clients:
+    with _Benches(plan, out, min(args.jobs, len(jobs)), args.zenoh_config) as clients:
         bar = Progress(f"plan {plan.name}", len(jobs), "cases")
         todo = list(enumerate(jobs))
         lock = threading.Lock()
@@ -218,8 +225,9 @@ class _Benches:
     One local bench runs in this process; with --jobs N, N benches run as `bench serve`
     processes, so that cases run in parallel on the machine's cores."""
 
-    def __init__(self, plan: Any, out: Path, n: int) -> None:
+    def __init__(self, plan: Any, out: Path, n: int, zenoh_config: str | None = None) -> None:
         self.plan, self.out, self.n = plan, out, n
+        self.zenoh_config = zenoh_config
         self.services: list[Any] = []
         self.procs: list[Any] = []
         self.sessions: list[Any] = []
@@ -277,7 +285,10 @@ class _Benches:
                 endpoints.append(f"tcp/127.0.0.1:{port}")
         clients = []
         for bench_id, endpoint in zip(ids, endpoints, strict=True):
-            session = open_session(connect=[endpoint])
+            if self.zenoh_config is not None and p.target != "local":
+                session = open_session(config_file=self.zenoh_config)
+            else:
+                session = open_session(connect=[endpoint])
             self.sessions.insert(0, session)
             client = BenchClient(session, bench_id)
             for _ in range(100):

@@ -267,7 +267,19 @@ def run_case(
 ) -> CaseResult:
     w0 = time.perf_counter()
     col.arm()
-    rep = client.run(**scenario_for(case, controller, clock, variant))
+    from bench.client import BenchUnreachableError
+
+    try:
+        rep = client.run(**scenario_for(case, controller, clock, variant))
+    except BenchUnreachableError as exc:
+        return CaseResult(
+            case.name,
+            case.kind,
+            controller,
+            INVALID,
+            why=f"{exc}: the bench is gone, or this client may not control it (access control)",
+            wall_s=time.perf_counter() - w0,
+        )
     if not rep.ok:
         return CaseResult(
             case.name,
@@ -280,7 +292,17 @@ def run_case(
     run_id = rep.data["run_id"]
     with col.lock:
         col.run_id = run_id
-    result = client.wait_result(run_id, timeout_s)
+    try:
+        result = client.wait_result(run_id, timeout_s)
+    except (BenchUnreachableError, TimeoutError) as exc:
+        return CaseResult(
+            case.name,
+            case.kind,
+            controller,
+            INVALID,
+            why=f"run {run_id} lost: {exc}",
+            wall_s=time.perf_counter() - w0,
+        )
     col.ended.wait(10.0)
     deadline = time.monotonic() + 10.0
     while col.samples() < result.get("telemetry_samples", 0) and time.monotonic() < deadline:

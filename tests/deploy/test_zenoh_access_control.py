@@ -124,7 +124,7 @@ def usrpwd(tmp_path_factory):
         if user is not None:
             subs[f'user: "{name.removesuffix(".json5")}"'] = f'user: "{user}"'
         d = tmp / f"{name}-{password}-{user}"
-        d.mkdir()
+        d.mkdir(exist_ok=True)
         return _copy(name, d, subs)
 
     with contextlib.ExitStack() as stack:
@@ -300,3 +300,37 @@ def test_mtls_operator_by_certificate_name_viewer_reads_other_ca_refused(tmp_pat
         sub.undeclare()
         with pytest.raises(CliError, match="Unable to connect"):
             client("operator-tls.json5", rogue, "rogue-client")
+
+
+RUN_PLAN = """\
+[plan]
+name = "locked"
+
+[bench]
+target = "zenoh"
+bench_id = "acl-test"
+
+[[cases]]
+name = "gyro-dropout"
+kind = "fault_reaction"
+fault = { kind = "gyro.silence", at_s = 0.3, duration_s = 0.2 }
+limits = { torques_zero_ms = "<= 10" }
+"""
+
+
+def test_bench_run_drives_a_locked_down_bench_only_as_an_operator(usrpwd, tmp_path, capsys):
+    from bench.cli import main
+
+    _, _, _, client_config = usrpwd
+    plan = tmp_path / "plan.toml"
+    plan.write_text(RUN_PLAN)
+    operator = client_config("operator.json5", PASSWORDS["operator"])
+    code = main(["run", str(plan), "--zenoh-config", str(operator), "--out", str(tmp_path / "a")])
+    out = capsys.readouterr()
+    assert code == 0, out.out + out.err
+    assert "1 of 1 cases passed" in out.out
+    viewer = client_config("viewer.json5", PASSWORDS["viewer"])
+    code = main(["run", str(plan), "--zenoh-config", str(viewer), "--out", str(tmp_path / "b")])
+    out = capsys.readouterr()
+    assert code != 0 and "Traceback" not in out.err
+    assert "may not control it" in out.out
