@@ -253,6 +253,22 @@ def _case(i: int, raw: Any, lines: _Lines, path: Path) -> Case:
     return Case(name, kind, params, limits, lines.of("kind", case=i))
 
 
+_INT64 = range(-(2**63), 2**63)
+
+
+def _big_int(value: Any, key: str = "") -> str | None:
+    """The dotted key of the first integer outside TOML's 64-bit range in `value`, or None."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return key if value not in _INT64 else None
+    if isinstance(value, dict):
+        items = [(f"{key}.{k}" if key else str(k), v) for k, v in value.items()]
+    elif isinstance(value, list):
+        items = [(f"{key}[{i}]", v) for i, v in enumerate(value)]
+    else:
+        return None
+    return next((found for k, v in items if (found := _big_int(v, k)) is not None), None)
+
+
 def load_plan(path: str | Path) -> Plan:
     """Read and check a plan; PlanError (file:line: key: reason) on anything wrong."""
     path = Path(path)
@@ -269,7 +285,13 @@ def load_plan(path: str | Path) -> Plan:
         raise PlanError(path, int(m.group(1)) if m else None, "toml", str(exc)) from None
     except RecursionError:  # tomllib parses nested arrays and inline tables recursively
         raise PlanError(path, None, "toml", "arrays or tables nested too deeply") from None
+    except ValueError as exc:  # tomllib lets int() refuse an integer of over 4300 digits
+        raise PlanError(path, None, "toml", str(exc)) from None
     lines = _Lines(text)
+    big = _big_int(data)
+    if big is not None:  # tomllib takes any size; 10**400 would overflow float() below
+        leaf = re.sub(r"(\[\d+\])+$", "", big).rsplit(".", 1)[-1]
+        raise PlanError(path, lines.of(leaf), big, "integer out of TOML's 64-bit range")
     known = {"plan", "bench", "board", "cases"}
     for key in data:
         if key not in known:

@@ -51,6 +51,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from plant_sim.fog import FogModel
 from plant_sim.rate_table import (
     AXES,
@@ -195,7 +197,7 @@ def _segment(i: int, raw: Any, lines: _Lines, path: str | Path) -> RateProfile:
     if "kind" not in raw:
         raise err("kind", f"required: one of {', '.join(SEGMENT_KINDS)}")
     kind = raw["kind"]
-    if kind not in SEGMENT_KEYS:
+    if not isinstance(kind, str) or kind not in SEGMENT_KEYS:
         raise err("kind", f"must be one of {', '.join(SEGMENT_KINDS)}; got {kind!r}")
     keys = SEGMENT_KEYS[kind]
     for key in raw:
@@ -236,6 +238,22 @@ def _segment(i: int, raw: Any, lines: _Lines, path: str | Path) -> RateProfile:
     return ChirpRate(amplitude, f0, f1, _duration(raw, "duration_s", err))
 
 
+_INT64 = range(-(2**63), 2**63)
+
+
+def _big_int(value: Any, key: str = "") -> str | None:
+    """The dotted key of the first integer outside TOML's 64-bit range in `value`, or None."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return key if value not in _INT64 else None
+    if isinstance(value, dict):
+        items = [(f"{key}.{k}" if key else str(k), v) for k, v in value.items()]
+    elif isinstance(value, list):
+        items = [(f"{key}[{i}]", v) for i, v in enumerate(value)]
+    else:
+        return None
+    return next((found for k, v in items if (found := _big_int(v, k)) is not None), None)
+
+
 def parse_profile(text: str, path: str | Path = "<profile>") -> TableProfile:
     """Check and build a profile from TOML text; `path` only names it in errors and `source`."""
     try:
@@ -243,7 +261,17 @@ def parse_profile(text: str, path: str | Path = "<profile>") -> TableProfile:
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+)", str(exc))
         raise ProfileError(path, int(m.group(1)) if m else None, "toml", str(exc)) from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise ProfileError(path, None, "toml", "arrays or tables nested too deeply") from None
+    except ValueError as exc:  # tomllib lets int() refuse an integer of over 4300 digits
+        raise ProfileError(path, None, "toml", str(exc)) from None
     lines = _Lines(text)
+    big = _big_int(data)
+    if big is not None:  # tomllib takes any size; 10**400 would overflow float() below
+        leaf = re.sub(r"(\[\d+\])+$", "", big).rsplit(".", 1)[-1]
+        m = re.match(r"segment\[(\d+)\]\.", big)
+        line = lines.of(leaf, segment=int(m.group(1))) if m else lines.of(leaf)
+        raise ProfileError(path, line, big, "integer out of TOML's 64-bit range")
     for key in data:
         if key not in TOP_LEVEL_KEYS:
             close = difflib.get_close_matches(key, TOP_LEVEL_KEYS, n=1)
@@ -273,7 +301,19 @@ def parse_profile(text: str, path: str | Path = "<profile>") -> TableProfile:
             "a profile needs at least one [[segment]] table",
         )
     segments = [_segment(i, s, lines, path) for i, s in enumerate(raw)]
-    return TableProfile(ProfileSequence(segments), axis, str(path), description)
+    with np.errstate(over="ignore", invalid="ignore"):
+        profile = ProfileSequence(segments)
+        ends = np.array([*profile.starts_s[1:], profile.duration_s])
+        finite = np.isfinite(profile.angle(ends)) & np.isfinite(profile.rate(ends))
+    if not finite.all():  # 1e308 °/s is finite, the angle it turns in a second is not
+        i = int(np.argmin(finite))
+        raise ProfileError(
+            path,
+            lines.of("kind", segment=i),
+            f"segment[{i}]",
+            "the rate or the angle turned overflows (rates or frequencies far beyond a table's)",
+        )
+    return TableProfile(profile, axis, str(path), description)
 
 
 def load_profile(path: str | Path) -> TableProfile:

@@ -583,7 +583,12 @@ def _to_wire(type_name: str, f: _Field, value: Any, signal: Any, bound: float) -
     if f.kind is _Kind.F32:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ValueError(f"{where} must be a number, got {value!r}")
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an int beyond ±1.8e308
+            raise ValueError(
+                f"{where}: a {value.bit_length()}-bit integer is out of the float range"
+            ) from None
         if not math.isfinite(value):
             raise ValueError(f"{where} is {value!r}: it must be finite")
         if abs(value) > bound:

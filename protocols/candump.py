@@ -14,12 +14,13 @@ length) is not classic CAN and is reported as an error.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
-_TIMESTAMP = re.compile(r"\(\s*(\d+(?:\.\d+)?)\s*\)")
+_TIMESTAMP = re.compile(r"\(\s*([0-9]+(?:\.[0-9]+)?)\s*\)")
 _ID = re.compile(r"[0-9A-Fa-f]{3}|[0-9A-Fa-f]{8}")
-_DLC = re.compile(r"\[(\d)\]")
+_DLC = re.compile(r"\[([0-9])\]")
 _BYTE = re.compile(r"[0-9A-Fa-f]{2}")
 _HEX_PAIRS = re.compile(r"(?:[0-9A-Fa-f]{2})*")
 _MAX_EXTENDED_ID = 0x1FFFFFFF
@@ -70,6 +71,8 @@ def parse_candump_line(line: str) -> CandumpFrame | CandumpParseError | None:
         if match is None:
             return CandumpParseError("bad timestamp (expected '(seconds.fraction)')", line)
         timestamp = float(match.group(1))
+        if timestamp == math.inf:  # 309 digits or more
+            return CandumpParseError("timestamp out of the float range", line)
         tokens = text[match.end() :].split()
     if not tokens:
         return CandumpParseError("timestamp without a frame", line)
@@ -98,7 +101,7 @@ def _parse_log(
         dlc_text = payload[1:]
         if dlc_text == "":
             dlc = 0
-        elif len(dlc_text) == 1 and dlc_text.isdigit() and int(dlc_text) <= 8:
+        elif len(dlc_text) == 1 and "0" <= dlc_text <= "8":
             dlc = int(dlc_text)
         else:
             return CandumpParseError(f"bad remote-frame length {dlc_text!r}", line)
@@ -125,7 +128,7 @@ def _parse_default(
     arbitration_id, extended = parsed
     dlc_match = _DLC.fullmatch(rest[1])
     if dlc_match is None:
-        if re.fullmatch(r"\[\d\d\]", rest[1]):
+        if re.fullmatch(r"\[[0-9][0-9]\]", rest[1]):
             return CandumpParseError("CAN FD length [nn]: only classic CAN is supported", line)
         return CandumpParseError(f"bad length {rest[1]!r} (expected '[0]'..'[8]')", line)
     dlc = int(dlc_match.group(1))

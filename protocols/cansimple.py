@@ -987,7 +987,12 @@ class CanSimpleCodec:
         if kind in (_Kind.TURNS, _Kind.FLOAT):
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ValueError(f"{where} must be a number, got {value!r}")
-            value = float(value)
+            try:
+                value = float(value)
+            except OverflowError:  # an int beyond ±1.8e308
+                raise ValueError(
+                    f"{where}: a {value.bit_length()}-bit integer is out of the float range"
+                ) from None
             if not math.isfinite(value):
                 if is_command:
                     raise ValueError(

@@ -10,6 +10,7 @@ is refused with a `CommandError` that says why. No I/O here.
 from __future__ import annotations
 
 import enum
+import re
 from dataclasses import dataclass
 
 from protocols.kvh_frame import RotationFormat, TemperatureUnits, max_data_rate_hz
@@ -106,10 +107,14 @@ Command = (
 
 
 def _parse_int(name: str, text: str) -> int:
-    try:
-        return int(text, 10)
-    except ValueError:
-        raise CommandError(f"{name} takes a whole number, got {text!r}") from None
+    # ASCII digits only: int() also takes "1_000" (and, from a str, other scripts' digits),
+    # which a unit refuses
+    if not _INT_RE.fullmatch(text):
+        raise CommandError(f"{name} takes a whole number, got {text!r}")
+    return int(text, 10)
+
+
+_INT_RE = re.compile(r"[+-]?[0-9]+")
 
 
 def _one_arg(name: str, args: list[str], usage: str) -> str:
@@ -125,6 +130,8 @@ def parse_command(line: str | bytes) -> Command:
             line = bytes(line).decode("ascii")
         except UnicodeDecodeError:
             raise CommandError("command line is not ASCII") from None
+    if not line.isascii():  # a str line too: "=conﬁg,1" (U+FB01) upper-cases to =CONFIG,1
+        raise CommandError("command line is not ASCII")
     text = line.strip("\r\n").strip()
     if not text:
         raise CommandError("empty command line")
