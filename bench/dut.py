@@ -220,6 +220,7 @@ def lockstep_with_board(
             bus,
             nav=nav,
         )
+
         def make() -> BoardRunner:
             return start_board_thread(
                 pty.board_path,
