@@ -129,6 +129,14 @@ class TemperatureParams:
     rise_c: float = 0.0
     time_constant_s: float = 1800.0
 
+    def __post_init__(self) -> None:
+        for name in ("start_c", "rise_c", "time_constant_s"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ValueError(f"temperature.{name} must be a finite number, got {v!r}")
+        if not self.time_constant_s > 0.0:
+            raise ValueError(f"temperature.time_constant_s must be > 0, got {self.time_constant_s}")
+
     def at(self, t_s: float) -> float:
         """Temperature in °C at t_s seconds after power-on."""
         if self.rise_c == 0.0:
@@ -213,8 +221,8 @@ class FogParams:
         t_min, t_max = self.bi_correlation_times_s
         if not (t_min > 0.0 and t_max / t_min >= 100.0):
             raise ValueError("bi_correlation_times_s must be (T_min > 0, T_max ≥ 100·T_min)")
-        if self.bi_processes_per_decade < 1:
-            raise ValueError("bi_processes_per_decade must be ≥ 1")
+        if not 1 <= self.bi_processes_per_decade <= 20:
+            raise ValueError("bi_processes_per_decade must be 1…20 (one GM process each)")
         if self.bandwidth_hz is not None and not self.bandwidth_hz > 0.0:
             raise ValueError(f"bandwidth_hz must be > 0 or None, got {self.bandwidth_hz!r}")
         if self.filter_order not in (1, 2):
