@@ -134,6 +134,25 @@ class BoardProcess:
     bridge: SlcanPtyBridge
     proc: subprocess.Popen
     output: tuple[str, str] | None = None
+    command: list[str] | None = None
+    powered: bool = True
+    power_cycles: int = 0
+
+    def power(self, on: bool) -> None:
+        """The `board.power_off` fault in real time: off kills the process (power lost, no
+        goodbye on any wire); on starts a fresh one on the same pty and SLCAN pty, which boots
+        as at power-up."""
+        if on == self.powered or self.command is None:
+            return
+        self.powered = on
+        if not on:
+            self.proc.kill()
+            self.proc.communicate(timeout=10)
+            return
+        self.power_cycles += 1
+        self.proc = subprocess.Popen(
+            self.command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
 
     def finish(self, timeout_s: float = 30.0) -> tuple[str, str]:
         """Wait for the board to exit by itself (its --duration); its (stdout, stderr)."""
@@ -158,32 +177,28 @@ def board_process(
     bus = can.Bus(interface="virtual", channel=channel)
     relay = open_bus(f"virtual:{channel}")
     bridge = SlcanPtyBridge(relay)
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "bench.cli",
-            "board",
-            "--serial",
-            pty.board_path,
-            "--can",
-            f"slcan:{bridge.board_path}@1000000",
-            "--duration",
-            str(duration_s),
-            *board_args,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    board = BoardProcess(pty, bus, bridge, proc)
+    cmd = [
+        sys.executable,
+        "-m",
+        "bench.cli",
+        "board",
+        "--serial",
+        pty.board_path,
+        "--can",
+        f"slcan:{bridge.board_path}@1000000",
+        "--duration",
+        str(duration_s),
+        *board_args,
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    board = BoardProcess(pty, bus, bridge, proc, command=cmd)
     try:
         if not bridge.wait_open(timeout=open_timeout_s):
             raise TimeoutError(f"the board process did not open {bridge.board_path} in time")
         yield board
     finally:
         if board.output is None:
-            proc.terminate()
+            board.proc.terminate()
             board.finish(timeout_s=20.0)
         bridge.close()
         relay.shutdown()

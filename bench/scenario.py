@@ -276,13 +276,6 @@ def parse_scenario(
     if not isinstance(raw_faults, list):
         raise ScenarioError("faults", f"must be a list of faults, got {raw_faults!r}")
     faults = tuple(parse_fault(f"faults[{i}]", f, duration) for i, f in enumerate(raw_faults))
-    for i, f in enumerate(faults):
-        if f.kind == "board.power_off" and clock != "lockstep":
-            raise ScenarioError(
-                f"faults[{i}].kind",
-                "board.power_off needs the in-process board (clock lockstep); a real board's "
-                "power is not the bench's to switch",
-            )
     name = params.get("name", f"{mode}-{profile}")
     if not isinstance(name, str) or not _NAME_RE.fullmatch(name):  # match() lets "x\n" by
         raise ScenarioError("name", f"1–64 letters, digits, . _ -; got {name!r}")

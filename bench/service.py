@@ -423,6 +423,8 @@ class _Bench:
                 nav.silence(on)
         elif k == "board.power_off":
             self.board.power(not on)
+            if on:
+                loop.stats.last_status = None  # nothing is heard from a board with no power
             self._recommand = not on
         elif k == "can.junk":
             loop.junk_hz = p["rate_hz"] if on else 0.0
@@ -523,7 +525,7 @@ class _Bench:
             run.links = self._links()
         self._sweep(tk.t_s)
         self._rearm(tk.t_s)
-        if self._recommand and self.board.firmware.state.name == "RUNNING":
+        if self._recommand and self._board_running():
             self._recommand = False
             self._send_mode()
             self.rec.event(
@@ -568,6 +570,13 @@ class _Bench:
             self._send(msg)
         self.t_mode = self.loop.last.t_s
         self._next_cmd_t = self.t_mode
+
+    def _board_running(self) -> bool:
+        fw = getattr(self.board, "firmware", None)
+        if fw is not None:
+            return fw.state.name == "RUNNING"
+        st = self.loop.stats.last_status
+        return st is not None and st.state.name == "RUNNING"
 
     def _send_mode(self) -> None:
         """The mode command again (a rebooted board starts idle), keeping the run's clock."""
@@ -659,7 +668,7 @@ class _Bench:
                 b.bus,
                 nav=nav,
             )
-            self.loop = loop
+            self.loop, self.board = loop, b
             loop.frame_tap = self._frame
             loop.fog.port.tap = lambda d, x: self.rec.serial(d, x, self.run_.sim_time)
             state = {"ran": False}
@@ -684,6 +693,7 @@ class _Bench:
             "board_state": st.state.name if (st := loop.stats.last_status) else None,
             "board_faults": [f.name for f in type(st.faults) if f & st.faults] if st else [],
             "armed": self.t_mode is not None,
+            "board_power_cycles": b.power_cycles,
         }
 
     def _measurements(self) -> dict[str, Any]:

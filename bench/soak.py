@@ -17,6 +17,8 @@ hold, and what `soak()` returns to check it:
 
 from __future__ import annotations
 
+import gc
+import json
 import os
 import subprocess
 import sys
@@ -37,11 +39,38 @@ SLOW_SUBSCRIBER = textwrap.dedent(
         time.sleep(float(sys.argv[3]))
     subs = BenchClient(session, sys.argv[2]).subscribe(on_batch)
     print("subscribed", flush=True)
-    sys.stdin.read()
+    want = int(sys.stdin.readline())
+    end = time.monotonic() + float(sys.argv[4])
+    while got[0] < want and time.monotonic() < end:
+        time.sleep(0.1)
     print(got[0], flush=True)
     import os; os._exit(0)
     """
 )
+
+
+_COUNT_RECORD = textwrap.dedent(
+    """
+    import json, sys
+    from bench.recorder import read_record
+    rec = read_record(sys.argv[1])
+    m = rec.messages
+    print(json.dumps({
+        "from_board": sum(1 for f in m["/can"] if f["direction"] == "board_to_bench"),
+        "samples": sum(len(b["t"]) for b in m["/telemetry"]),
+        "complete": rec.complete,
+    }))
+    """
+)
+
+
+def _record_counts(path: str) -> dict[str, Any]:
+    """A run's record read back in a process of its own (so that parsing tens of MB of JSON
+    does not count as the service's memory)."""
+    r = subprocess.run(
+        [sys.executable, "-c", _COUNT_RECORD, path], capture_output=True, text=True, check=True
+    )
+    return json.loads(r.stdout)
 
 
 def _rss_mb() -> float:
@@ -66,10 +95,10 @@ def soak(
     junk_hz: float = 200.0,
     subscriber_delay_s: float = 0.05,
     on_run: Any = None,
+    catch_up_s: float = 300.0,
 ) -> dict[str, Any]:
     """`runs` runs of `run_s` simulated seconds each; the figures (see the module doc)."""
     from bench.client import BenchClient
-    from bench.recorder import read_record
     from bench.service import BenchService, ServiceConfig
     from bench.zenoh_link import free_tcp_port, open_session
 
@@ -78,7 +107,8 @@ def soak(
     server = open_session(listen_port=port)
     service = BenchService(server, ServiceConfig(bench_id="soak", record_dir=record_dir)).start()
     sub = subprocess.Popen(
-        [sys.executable, "-c", SLOW_SUBSCRIBER, endpoint, "soak", str(subscriber_delay_s)],
+        [sys.executable, "-c", SLOW_SUBSCRIBER, endpoint, "soak", str(subscriber_delay_s),
+         str(catch_up_s)],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     client_session = open_session(connect=[endpoint])
@@ -92,8 +122,9 @@ def soak(
             if not rep.ok:
                 raise RuntimeError(rep.message)
             res = client.wait_result(rep.data["run_id"], timeout_s=600.0)
-            rec = read_record(res["record"])
-            m = rec.messages
+            gc.collect()
+            out["rss_mb"].append(_rss_mb())
+            counts = _record_counts(res["record"])
             links = res["links"]
             row = {
                 "outcome": res["outcome"],
@@ -104,16 +135,13 @@ def soak(
                 "junk": links["can_junk_frames"],
                 "bad_frames": links["can_bad_frames"],
                 "from_board": links["frames_from_board"],
-                "recorded_from_board": sum(
-                    1 for f in m["/can"] if f["direction"] == "board_to_bench"
-                ),
+                "recorded_from_board": counts["from_board"],
                 "samples": res["telemetry_samples"],
-                "recorded_samples": sum(len(b["t"]) for b in m["/telemetry"]),
+                "recorded_samples": counts["samples"],
                 "batches_dropped": res["telemetry_batches_dropped"],
-                "record_complete": rec.complete,
+                "record_complete": counts["complete"],
             }
             out["runs"].append(row)
-            out["rss_mb"].append(_rss_mb())
             if on_run is not None:
                 on_run(i, row, out["rss_mb"][-1])
         service.telemetry.drain(30.0)
@@ -126,9 +154,9 @@ def soak(
         }
     finally:
         client_session.close()
-        time.sleep(min(30.0, 25 * subscriber_delay_s + 0.5))  # let the slow one catch up
-        try:
-            got, _ = sub.communicate("\n", timeout=60)
+        want = service.telemetry.counters.samples
+        try:  # the slow one is still working through its backlog: wait for it to catch up
+            got, _ = sub.communicate(f"{want}\n", timeout=catch_up_s + 30)
             out["subscriber_samples"] = int(got.split()[-1]) if got.split() else None
         except (subprocess.TimeoutExpired, ValueError):
             sub.kill()

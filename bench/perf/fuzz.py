@@ -23,7 +23,8 @@ def _run(scale: int) -> tuple[int, float, str]:
     env = {**os.environ, "LOSBENCH_FUZZ_SCALE": str(scale)}
     t0 = time.perf_counter()
     r = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *FILES],
+        [sys.executable, "-m", "pytest", "-q", "-o", "addopts=--import-mode=importlib",
+         "-p", "no:cacheprovider", *FILES],
         cwd=ROOT, env=env, capture_output=True, text=True,
     )  # fmt: skip
     wall = time.perf_counter() - t0

@@ -150,8 +150,22 @@ def test_the_board_losing_power_and_coming_back(served) -> None:
     assert res["links"]["drive_watchdog_trips"] == 4
     kinds = [e["kind"] for e in read_record(res["record"]).messages["/events"]]
     assert kinds.index("fault.start") < kinds.index("fault.end") < kinds.index("board.rebooted")
-    refused = a.run(
-        profile="still", clock="realtime",
-        faults=[{"kind": "board.power_off", "at_s": 0.3, "duration_s": 0.4}],
-    )  # fmt: skip
-    assert not refused.ok and "in-process board" in refused.message
+
+
+def test_a_board_process_losing_power_in_real_time_and_coming_back(served) -> None:
+    """Real time: the board's process is killed (power lost) and a fresh one started on the same
+    pty and SLCAN pty; it boots, arms, and the bench sends the mode again."""
+    _, (a, _) = served
+    rep = a.run(
+        profile="still",
+        duration_s=5.0,
+        clock="realtime",
+        client="alice",
+        faults=[{"kind": "board.power_off", "at_s": 0.5, "duration_s": 0.5}],
+    )
+    assert rep.ok, rep.message
+    res = a.wait_result(rep.data["run_id"], 120.0)
+    assert res["outcome"] == "completed", res
+    assert res["board_power_cycles"] == 1 and res["board_state"] == "RUNNING", res
+    kinds = [e["kind"] for e in read_record(res["record"]).messages["/events"]]
+    assert kinds.index("fault.end") < kinds.index("board.rebooted")
