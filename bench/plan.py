@@ -21,6 +21,7 @@ from typing import Any
 
 from bench.scenario import AXES, CLOCKS, FAULT_KINDS, ScenarioError, parse_fault
 from plant_sim.profiles import DISTURBANCES
+from protocols.keyspace import validate_bench_id
 
 CASE_KINDS = ("step", "stabilization", "frequency_response", "fault_reaction")
 
@@ -367,12 +368,27 @@ def load_plan(path: str | Path) -> Plan:
             raise PlanError(
                 path, lines.of("name", case=i), f"cases[{i}].name", f"{n!r} is used twice"
             )
+
+    def text(table: dict, name: str, key: str, default: str, empty: bool = False) -> str:
+        v = table.get(key, default)
+        if not isinstance(v, str) or not (v or empty):
+            raise PlanError(
+                path, lines.of(key, table=name), f"{name}.{key}", f"a non-empty string; got {v!r}"
+            )
+        return v
+
+    bench_id = text(bench, "bench", "bench_id", "bench")
+    try:
+        validate_bench_id(bench_id)
+    except ValueError as exc:
+        where = lines.of("bench_id", table="bench")
+        raise PlanError(path, where, "bench.bench_id", str(exc)) from None
     return Plan(
         path,
-        str(plan.get("name", path.stem)),
+        text(plan, "plan", "name", path.stem, empty=True) or path.stem,
         target,
-        str(bench.get("connect", "tcp/127.0.0.1:7447")),
-        str(bench.get("bench_id", "bench")),
+        text(bench, "bench", "connect", "tcp/127.0.0.1:7447"),
+        bench_id,
         controller,
         clock,
         cases,

@@ -88,6 +88,9 @@ SEGMENT_KINDS = tuple(SEGMENT_KEYS)
 TOP_LEVEL_KEYS = ("axis", "description", "segment")
 MAX_DURATION_S = 86_400.0
 MAX_FREQUENCY_HZ = 5_000.0
+MAX_RATE_DEG_S = 100_000.0
+"""Beyond any rate table (they top out near 10⁴ °/s) and any gyro's range; bounds every rate
+so that a profile's angle stays finite over MAX_DURATION_S."""
 """The top data rate of a KVH DSP-1750 (5 kHz): a table rate above it is not measurable."""
 
 
@@ -169,6 +172,8 @@ def _number(raw: dict[str, Any], key: str, err: Err, positive: bool = False) -> 
         raise err(key, f"must be finite, got {v!r}")
     if positive and not v > 0:
         raise err(key, f"must be > 0, got {v!r}")
+    if key.endswith("_deg_s") and abs(v) > MAX_RATE_DEG_S:
+        raise err(key, f"at most {MAX_RATE_DEG_S:g} °/s in size, got {v!r}")
     return float(v)
 
 
@@ -217,6 +222,8 @@ def _segment(i: int, raw: Any, lines: _Lines, path: str | Path) -> RateProfile:
         for j, v in enumerate(levels):
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 raise err("levels_deg_s", f"element {j} must be a finite number, got {v!r}")
+            if abs(v) > MAX_RATE_DEG_S:
+                raise err("levels_deg_s", f"element {j}: at most {MAX_RATE_DEG_S:g} °/s, got {v!r}")
         ramp = _number(raw, "ramp_s", err)
         if ramp < 0 or ramp > MAX_DURATION_S:
             raise err("ramp_s", f"must be within [0, {MAX_DURATION_S:g}] s, got {ramp!r}")

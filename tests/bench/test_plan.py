@@ -104,3 +104,18 @@ def test_a_measured_gyro_is_named_and_checked_by_the_plan(tmp_path: Path) -> Non
         load_plan(_write(tmp_path, text))
     assert info.value.key == "bench.fog_config" and info.value.line == 5
     assert "filter_order must be 1 or 2" in info.value.reason
+
+
+@pytest.mark.parametrize(
+    ("table", "value", "key"),
+    [
+        ("[bench]\nbench_id = [1]\n", None, "bench.bench_id"),
+        ('[bench]\nbench_id = "a/b"\n', None, "bench.bench_id"),
+        ("[bench]\nconnect = 7447\n", None, "bench.connect"),
+    ],
+)
+def test_bench_names_must_be_strings(tmp_path: Path, table, value, key) -> None:
+    text = GOOD.replace('[plan]\nname = "t"\n', f'[plan]\nname = "t"\n\n{table}')
+    with pytest.raises(PlanError) as info:
+        load_plan(_write(tmp_path, text))
+    assert info.value.key == key and info.value.line == 5
