@@ -204,10 +204,15 @@ def measure(
     state = cols.get("board.state", np.full(len(t), np.nan))
     faulted = after & (state == FAULT_STATE)
     recovered = math.nan
+    fault_s = float(p["fault"].get("duration_s", 0.0))
+    t_back = None
     if p.get("rearm_at_s") is not None:
-        t_rearm = t_mode + float(p["rearm_at_s"])
-        back = (t >= t_rearm) & (state == RUNNING_STATE) & np.all(st == 8.0, axis=1)
-        recovered = (float(t[np.argmax(back)]) - t_rearm) * 1e3 if back.any() else math.inf
+        t_back = t_mode + float(p["rearm_at_s"])  # from the REARM
+    elif fault_s > 0:
+        t_back = t_fault + fault_s  # from the fault's end: a board that recovers by itself
+    if t_back is not None:
+        back = (t >= t_back) & (state == RUNNING_STATE) & np.all(st == 8.0, axis=1)
+        recovered = (float(t[np.argmax(back)]) - t_back) * 1e3 if back.any() else math.inf
     return {
         "torques_zero_ms": (float(t[np.argmax(zero)]) - t_fault) * 1e3 if zero.any() else math.inf,
         "drives_idle_ms": (float(t[np.argmax(idle)]) - t_fault) * 1e3 if idle.any() else math.inf,

@@ -33,6 +33,8 @@ def test_the_good_board_passes_every_fault_reaction(tmp_path: Path, capsys) -> N
     assert 0 < _value(rec, "recovered_ms") <= 300 and _value(rec, "fault_reported_ms") <= 20
     assert _value(cases["fault-gyro-frame-lost"], "board_faulted") == 0
     assert _value(cases["fault-drive-idle"], "board_faulted") == 1
+    cycle = cases["fault-board-power-cycle"]
+    assert 0 < _value(cycle, "recovered_ms") <= 1000 and _value(cycle, "drives_idle_ms") <= 150
 
 
 @pytest.mark.parametrize(
