@@ -148,11 +148,24 @@ class BoardProcess:
         if not on:
             self.proc.kill()
             self.proc.communicate(timeout=10)
+            self._drain_dead_board()
             return
         self.power_cycles += 1
         self.proc = subprocess.Popen(
             self.command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
+
+    def _drain_dead_board(self) -> None:
+        """What the dead board wrote that its SLCAN pty still holds (a pty keeps it until the
+        next open of its board end) goes through now, while it is off, and not after the new
+        board opens the pty, where it would pass for the new board's frames."""
+        import os
+
+        fd = os.open(self.bridge.board_path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        try:
+            time.sleep(0.05)
+        finally:
+            os.close(fd)
 
     def finish(self, timeout_s: float = 30.0) -> tuple[str, str]:
         """Wait for the board to exit by itself (its --duration); its (stdout, stderr)."""

@@ -423,8 +423,9 @@ class _Bench:
                 nav.silence(on)
         elif k == "board.power_off":
             self.board.power(not on)
-            if on:
-                loop.stats.last_status = None  # nothing is heard from a board with no power
+            # a status heard now is the dead board's, still on its way: only the rebooted
+            # board's own statuses may say it runs again
+            loop.stats.last_status = None
             self._recommand = not on
         elif k == "can.junk":
             loop.junk_hz = p["rate_hz"] if on else 0.0

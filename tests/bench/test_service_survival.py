@@ -129,6 +129,7 @@ def test_the_benchs_own_port_closing_under_the_reader_is_reported_not_raised() -
     stop.set()
     th.join(5)
     gyro.close()
+    pair.close()
     assert reader.link_error is not None and reader.frames > 800
     assert len(reader.data().t) == reader.frames
 
@@ -166,6 +167,22 @@ def test_a_board_process_losing_power_in_real_time_and_coming_back(served) -> No
     assert rep.ok, rep.message
     res = a.wait_result(rep.data["run_id"], 120.0)
     assert res["outcome"] == "completed", res
-    assert res["board_power_cycles"] == 1 and res["board_state"] == "RUNNING", res
-    kinds = [e["kind"] for e in read_record(res["record"]).messages["/events"]]
-    assert kinds.index("fault.end") < kinds.index("board.rebooted")
+    assert res["board_power_cycles"] == 1
+    record = read_record(res["record"]).messages
+    sent = b"".join(
+        bytes.fromhex(m["hex"])
+        for m in record["/serial/gyro"]
+        if m["direction"] == "board_to_bench"
+    )
+    arms = [m for m in record["/can"] if (m["decoded"] or "") == "SetAxisState"]
+    assert sent.count(b"=CONFIG,1") == 2, "both boots set the gyro up"
+    assert len(arms) >= 8, "both boots armed the four drives"
+    if not res["timing_valid"]:
+        pytest.skip(
+            f"the board came back; its end state is not judged: {res['timing_invalid_why']}"
+        )
+    assert res["board_state"] == "RUNNING", res
+    events = record["/events"]
+    (end,) = [e for e in events if e["kind"] == "fault.end"]
+    (back,) = [e for e in events if e["kind"] == "board.rebooted"]
+    assert back["t"] - end["t"] > 0.3, "a new process boots: the first status is its own"

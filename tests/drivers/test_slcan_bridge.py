@@ -93,18 +93,31 @@ def _finish(child: subprocess.Popen[str], timeout: float = 5.0) -> tuple[str, st
         return child.communicate()
 
 
+def _open_fds() -> set[tuple[str, str]]:
+    """(fd, what it points to) of every open descriptor: a reused number is a new one."""
+    out = set()
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            out.add((fd, os.readlink(f"/proc/self/fd/{fd}")))
+        except OSError:  # the listing's own descriptor, gone already
+            continue
+    return out
+
+
 def _bridge_threads() -> list[str]:
     return [t.name for t in threading.enumerate() if t.name.startswith("slcan-bridge")]
 
 
 @pytest.fixture
 def rig() -> Iterator[Rig]:
-    fds = len(os.listdir("/proc/self/fd"))
+    fds = _open_fds()
     r = Rig()
     yield r
     r.close()
     assert _bridge_threads() == []
-    assert len(os.listdir("/proc/self/fd")) == fds, "file descriptors leaked"
+    # new descriptors still open are a leak; others may close meanwhile (a Zenoh session of an
+    # earlier test winds its sockets down in its own threads)
+    assert _open_fds() - fds == set(), "file descriptors leaked"
 
 
 def _recv(bus: can.BusABC, n: int, timeout: float) -> list[can.Message]:
@@ -269,7 +282,7 @@ def test_garbage_lines_on_the_pty_get_bel_and_resync(rig: Rig, raw_board: serial
 
 
 def test_a_board_that_does_not_read_overruns_and_f_reports_it() -> None:
-    fds = len(os.listdir("/proc/self/fd"))
+    fds = _open_fds()
     rig = Rig(max_backlog_bytes=2048)
     port = serial.Serial(rig.bridge.board_path, 115200, timeout=1.0)
     try:
@@ -298,7 +311,7 @@ def test_a_board_that_does_not_read_overruns_and_f_reports_it() -> None:
     finally:
         port.close()
         rig.close()
-    assert len(os.listdir("/proc/self/fd")) == fds
+    assert _open_fds() - fds == set()
 
 
 @pytest.mark.parametrize(
