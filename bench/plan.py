@@ -13,13 +13,13 @@ from __future__ import annotations
 import math
 import operator
 import re
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from bench.scenario import AXES, CLOCKS, FAULT_KINDS, ScenarioError, parse_fault
+from bench.toml_doc import TomlDocError, leaf_key, parse_toml
 from plant_sim.profiles import DISTURBANCES
 from protocols.keyspace import validate_bench_id
 
@@ -254,22 +254,6 @@ def _case(i: int, raw: Any, lines: _Lines, path: Path) -> Case:
     return Case(name, kind, params, limits, lines.of("kind", case=i))
 
 
-_INT64 = range(-(2**63), 2**63)
-
-
-def _big_int(value: Any, key: str = "") -> str | None:
-    """The dotted key of the first integer outside TOML's 64-bit range in `value`, or None."""
-    if isinstance(value, int) and not isinstance(value, bool):
-        return key if value not in _INT64 else None
-    if isinstance(value, dict):
-        items = [(f"{key}.{k}" if key else str(k), v) for k, v in value.items()]
-    elif isinstance(value, list):
-        items = [(f"{key}[{i}]", v) for i, v in enumerate(value)]
-    else:
-        return None
-    return next((found for k, v in items if (found := _big_int(v, k)) is not None), None)
-
-
 def load_plan(path: str | Path) -> Plan:
     """Read and check a plan; PlanError (file:line: key: reason) on anything wrong."""
     path = Path(path)
@@ -279,20 +263,12 @@ def load_plan(path: str | Path) -> Plan:
         raise PlanError(path, None, "file", f"cannot read: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
         raise PlanError(path, None, "file", f"not UTF-8 text: {exc.reason}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"line (\d+)", str(exc))
-        raise PlanError(path, int(m.group(1)) if m else None, "toml", str(exc)) from None
-    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
-        raise PlanError(path, None, "toml", "arrays or tables nested too deeply") from None
-    except ValueError as exc:  # tomllib lets int() refuse an integer of over 4300 digits
-        raise PlanError(path, None, "toml", str(exc)) from None
     lines = _Lines(text)
-    big = _big_int(data)
-    if big is not None:  # tomllib takes any size; 10**400 would overflow float() below
-        leaf = re.sub(r"(\[\d+\])+$", "", big).rsplit(".", 1)[-1]
-        raise PlanError(path, lines.of(leaf), big, "integer out of TOML's 64-bit range")
+    try:
+        data = parse_toml(text)
+    except TomlDocError as exc:
+        line = exc.line if exc.key == "toml" else lines.of(leaf_key(exc.key))
+        raise PlanError(path, line, exc.key, exc.reason) from None
     known = {"plan", "bench", "board", "cases"}
     for key in data:
         if key not in known:

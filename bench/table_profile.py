@@ -45,7 +45,6 @@ from __future__ import annotations
 import difflib
 import math
 import re
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from bench.toml_doc import TomlDocError, leaf_key, parse_toml
 from plant_sim.fog import FogModel
 from plant_sim.rate_table import (
     AXES,
@@ -245,40 +245,18 @@ def _segment(i: int, raw: Any, lines: _Lines, path: str | Path) -> RateProfile:
     return ChirpRate(amplitude, f0, f1, _duration(raw, "duration_s", err))
 
 
-_INT64 = range(-(2**63), 2**63)
-
-
-def _big_int(value: Any, key: str = "") -> str | None:
-    """The dotted key of the first integer outside TOML's 64-bit range in `value`, or None."""
-    if isinstance(value, int) and not isinstance(value, bool):
-        return key if value not in _INT64 else None
-    if isinstance(value, dict):
-        items = [(f"{key}.{k}" if key else str(k), v) for k, v in value.items()]
-    elif isinstance(value, list):
-        items = [(f"{key}[{i}]", v) for i, v in enumerate(value)]
-    else:
-        return None
-    return next((found for k, v in items if (found := _big_int(v, k)) is not None), None)
-
-
 def parse_profile(text: str, path: str | Path = "<profile>") -> TableProfile:
     """Check and build a profile from TOML text; `path` only names it in errors and `source`."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"line (\d+)", str(exc))
-        raise ProfileError(path, int(m.group(1)) if m else None, "toml", str(exc)) from None
-    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
-        raise ProfileError(path, None, "toml", "arrays or tables nested too deeply") from None
-    except ValueError as exc:  # tomllib lets int() refuse an integer of over 4300 digits
-        raise ProfileError(path, None, "toml", str(exc)) from None
     lines = _Lines(text)
-    big = _big_int(data)
-    if big is not None:  # tomllib takes any size; 10**400 would overflow float() below
-        leaf = re.sub(r"(\[\d+\])+$", "", big).rsplit(".", 1)[-1]
-        m = re.match(r"segment\[(\d+)\]\.", big)
-        line = lines.of(leaf, segment=int(m.group(1))) if m else lines.of(leaf)
-        raise ProfileError(path, line, big, "integer out of TOML's 64-bit range")
+    try:
+        data = parse_toml(text)
+    except TomlDocError as exc:
+        line = exc.line
+        if exc.key != "toml":
+            m = re.match(r"segment\[(\d+)\]\.", exc.key)
+            segment = int(m.group(1)) if m else None
+            line = lines.of(leaf_key(exc.key), segment=segment)
+        raise ProfileError(path, line, exc.key, exc.reason) from None
     for key in data:
         if key not in TOP_LEVEL_KEYS:
             close = difflib.get_close_matches(key, TOP_LEVEL_KEYS, n=1)
