@@ -260,10 +260,8 @@ def _noise(c: Characterization, data: RateTableData, windows) -> None:
     ok = taus <= (e - s) / 10.0
     for j, a in enumerate(AXES):
         col = adev[:, j]
-        bi = None
-        if _has_floor(taus[ok], col[ok], e - s):
-            bi = _try(lambda *a: allan.fit_noise_terms(*a)[1], taus[ok], col[ok], e - s)
-        elif a == c.axis and ok.sum() >= 2:
+        bi = _floor(taus[ok], col[ok], e - s)
+        if bi is None and a == c.axis and ok.sum() >= 2:
             bound = float(np.min(col[ok]) / allan.BI_FLOOR_FACTOR)
             c.notes.append(
                 f"the Allan deviation of {a} is still falling at τ = {taus[ok][-1]:.3g} s (a "
@@ -280,15 +278,15 @@ def _noise(c: Characterization, data: RateTableData, windows) -> None:
         )
 
 
-def _has_floor(taus: np.ndarray, adev: np.ndarray, record_s: float) -> bool:
-    """True if the bias-instability floor is reached within the taus: the fitted floor
-    0.664·B lies above the ARW line N/√τ at the longest tau. Otherwise the minimum, and the
-    fitted constant, are still mostly white noise."""
+def _floor(taus: np.ndarray, adev: np.ndarray, record_s: float) -> float | None:
+    """The bias instability B [rad/s] if its floor is reached within the taus: the fitted
+    floor 0.664·B lies above the ARW line N/√τ at the longest tau. Otherwise None: the minimum,
+    and the fitted constant, are still mostly white noise."""
     try:
         n, b, _ = allan.fit_noise_terms(taus, adev, record_s)
     except ValueError:
-        return False
-    return bool(b > 0 and allan.BI_FLOOR_FACTOR * b >= n / math.sqrt(taus[-1]))
+        return None
+    return b if b > 0 and allan.BI_FLOOR_FACTOR * b >= n / math.sqrt(taus[-1]) else None
 
 
 def _try(fn, *a) -> float | None:

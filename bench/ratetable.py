@@ -57,6 +57,12 @@ class RateTableData:
         return self.rates[:, AXES.index(self.axis)]
 
 
+def next_index(index: int, last_seq: int | None, seq: int) -> int:
+    """The frame index of a good frame with sequence `seq` after one with `last_seq` at `index`:
+    a gap of n advances it by n, a repeated counter (frozen) by 1, the first frame is 0."""
+    return 0 if last_seq is None else index + ((seq - last_seq) % SEQUENCE_MODULO or 1)
+
+
 class _Columns:
     """Growable float64 columns in chunks (a 3 h run at 1 kHz is 10.8 M rows)."""
 
@@ -215,12 +221,8 @@ class RateTableReader:
         return len(frames)
 
     def _take(self, frame: FormatAFrame) -> tuple[float, dict[str, float]]:
-        seq = frame.sequence
-        if self._last_seq is None:
-            self.index = 0
-        else:
-            self.index += (seq - self._last_seq) % SEQUENCE_MODULO or 1
-        self._last_seq = seq
+        self.index = next_index(self.index, self._last_seq, frame.sequence)
+        self._last_seq = frame.sequence
         self.frames += 1
         t = self.t_s
         if frame.rotation_format is RotationFormat.RATE:
@@ -331,7 +333,7 @@ def data_from_frames(
     rates = np.empty((len(frames), 3))
     index, last = -1, None
     for i, f in enumerate(frames):
-        index = 0 if last is None else index + ((f.sequence - last) % SEQUENCE_MODULO or 1)
+        index = next_index(index, last, f.sequence)
         last = f.sequence
         idx[i] = index
         rates[i] = (

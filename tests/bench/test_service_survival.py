@@ -97,7 +97,8 @@ def test_a_subscriber_killed_mid_run_costs_nothing(served) -> None:
     assert a.status().state == "idle"
 
 
-def test_the_gyro_port_closing_under_the_reader_ends_the_run_and_keeps_the_data() -> None:
+def _table_on_a_pty():
+    """The emulated table streaming on a pty (30 s at rest) to a reader: its parts, started."""
     pair = PtyPair()
     gyro = open_serial(pair.board_path, timeout=0.0, write_timeout=0.0)
     emu = EmulatedRateTable(gyro, Hold(0.0, 30.0))
@@ -105,6 +106,11 @@ def test_the_gyro_port_closing_under_the_reader_ends_the_run_and_keeps_the_data(
     th = threading.Thread(target=emu.run, kwargs={"should_stop": stop.is_set}, daemon=True)
     reader = RateTableReader(pair.bench, 1000, "z")
     th.start()
+    return pair, gyro, emu, stop, th, reader
+
+
+def test_the_gyro_port_closing_under_the_reader_ends_the_run_and_keeps_the_data() -> None:
+    pair, gyro, emu, stop, th, reader = _table_on_a_pty()
     threading.Timer(1.0, lambda: (stop.set(), gyro.close())).start()
     t0 = time.monotonic()
     reader.run(None, idle_timeout_s=0.5)
@@ -117,13 +123,7 @@ def test_the_gyro_port_closing_under_the_reader_ends_the_run_and_keeps_the_data(
 
 
 def test_the_benchs_own_port_closing_under_the_reader_is_reported_not_raised() -> None:
-    pair = PtyPair()
-    gyro = open_serial(pair.board_path, timeout=0.0, write_timeout=0.0)
-    emu = EmulatedRateTable(gyro, Hold(0.0, 30.0))
-    stop = threading.Event()
-    th = threading.Thread(target=emu.run, kwargs={"should_stop": stop.is_set}, daemon=True)
-    reader = RateTableReader(pair.bench, 1000, "z")
-    th.start()
+    pair, gyro, _, stop, th, reader = _table_on_a_pty()
     threading.Timer(1.0, pair.bench.close).start()
     reader.run(None, idle_timeout_s=5.0)
     stop.set()
